@@ -1,0 +1,60 @@
+"""The experiment registry: every experiment `mract reproduce` runs.
+
+An experiment is a function ``run(config, out) -> metrics`` that loads its config (a path or a
+reference name; `None` means its default), writes its data file(s), PNG figures and
+``metrics.json`` into `out`, and returns the metrics dict. `paper` and `reference` feed the
+report's table of our numbers beside the papers'.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from mract.errors import InputError
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    run: Callable[[str | Path | None, Path], dict]
+    default_config: str
+    paper: str
+    summary: str
+    # metric key -> (paper's figure as text, our metric key or None); rows of the report table
+    reference: dict = field(default_factory=dict)
+
+
+REGISTRY: dict[str, Experiment] = {}
+
+
+def register(name: str, *, default_config: str, paper: str, summary: str, reference: dict | None = None):
+    """Decorator that adds an experiment function to the registry under `name`."""
+
+    def wrap(fn):
+        REGISTRY[name] = Experiment(name, fn, default_config, paper, summary, reference or {})
+        return fn
+
+    return wrap
+
+
+def get(name: str) -> Experiment:
+    load_all()
+    if name not in REGISTRY:
+        raise InputError("experiment", name, "one of " + ", ".join(sorted(REGISTRY)))
+    return REGISTRY[name]
+
+
+def load_all() -> dict[str, Experiment]:
+    """Import every experiment module so that they register themselves."""
+    import mract.experiments  # noqa: F401  (the package imports its modules)
+
+    return REGISTRY
+
+
+def write_metrics(out: Path, metrics: dict) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True, default=float) + "\n")
+    return metrics

@@ -1,0 +1,1 @@
+"""Physics models of an MR clutch actuator. SI units throughout."""
