@@ -1,0 +1,66 @@
+"""The `mract` command line. Bad input -> one line on stderr naming field, value, allowed; exit 2."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mract.errors import InputError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="mract: MR clutch actuators from physics to verified controllers.")
+
+
+@app.command()
+def experiment(name: str = typer.Argument(..., help="registered experiment name"),
+               config: Optional[str] = typer.Option(None, "--config", help="actuator TOML or reference name"),
+               out: Path = typer.Option(Path("out"), "--out", help="output directory")):
+    """Run one registered experiment; writes metrics.json, data and figures into OUT."""
+    from mract.experiments.registry import get
+    from mract.report.console import print_metrics
+
+    exp = get(name)
+    metrics = exp.run(config, out)
+    print_metrics(name, metrics)
+
+
+@app.command()
+def reproduce(out: Path = typer.Option(Path("reports"), "--out", help="output directory"),
+              only: Optional[str] = typer.Option(None, "--only", help="comma-separated experiment names")):
+    """Run every registered experiment and write report.md and metrics.json keyed by experiment."""
+    from mract.report.reproduce import reproduce_all
+
+    names = [s.strip() for s in only.split(",")] if only else None
+    reproduce_all(out, names)
+
+
+def _register_subcommands() -> None:
+    """Commands that live beside their subsystem (simulate, design, sweep, identify)."""
+    import importlib
+
+    for module in ("mract.sim.cli", "mract.design.cli", "mract.sysid.cli"):
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
+            continue
+        mod.register(app)
+
+
+_register_subcommands()
+
+
+def main() -> None:
+    try:
+        app(standalone_mode=True)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()
