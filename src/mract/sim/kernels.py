@@ -1,0 +1,401 @@
+"""The compiled hot loop: one plant step and the multi-rate loop around it.
+
+`sim/reference.py` implements the same step in readable Python on top of `mract.physics`; a test
+keeps the two equal. Equations and sources are in the docstrings of `mract.physics`; here each
+block names the equation it advances.
+
+The joint is advanced exactly for piecewise-constant inputs: between slip events the dynamics are
+linear, J v' = F - D v, and are integrated in closed form; a slip event (joint speed reaching a
+clutch's input speed) splits the step at the exact crossing time, where the clutch enters the stuck
+state and either stays stuck (the torque that keeps it stuck fits in +-T_m) or breaks loose on the
+other side. So torque reversals happen at the crossing itself, not up to a step later.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mract.physics.hysteresis import bouc_wen_step, preisach_step
+from mract.sim.layout import (
+    CP_ALPHA, CP_AMP_KI, CP_AMP_KP, CP_BSAT, CP_BW_A, CP_BW_BETA, CP_BW_GAMMA, CP_BW_N, CP_DIR,
+    CP_DRAG, CP_FLUID, CP_GAIN, CP_HALL_BITS, CP_HALL_GAIN, CP_HALL_OFFSET, CP_HALL_RANGE, CP_HYST,
+    CP_ILIM, CP_KB, CP_KYIELD, CP_L, CP_LIN_C, CP_P_SPAN, CP_R, CP_DECAY_COIL, CP_DECAY_EDDY, CP_DECAY_FLUID, CP_GAIN_OVER_BSAT, CP_INV_R, CP_VMAX,
+    CS_B, CS_GAP, CS_I, CS_IEFF, CS_INTEG, CS_MODE, CS_TAU, CS_TM, CS_TORQUE, CS_VCOIL, CS_XPREV, CS_Z,
+    FLUID_LINEAR, GP_BACKLASH, GP_BETA, GP_DT, GP_ENC_RES, GP_GRAV, GP_J, GP_KD, GP_MODE, GP_NCLUTCH,
+    GP_STEPS_PER_TICK, GP_TSENS_DECAY, GS_Q, GS_QD, GS_QIN, GS_T, GS_TSENS, HYST_BOUC_WEN, HYST_PREISACH,
+    LOG_CLUTCH, LOG_GLOBAL, M_HALL0, M_I0, M_Q, M_QD_TRUE, M_TORQUE, MODE_FREE, MODE_LOCKED, N_HALL0,
+    N_TORQUE,
+)
+
+N_LOG_GLOBAL = len(LOG_GLOBAL)
+N_LOG_CLUTCH = len(LOG_CLUTCH)
+MAX_EVENTS = 8  # slip events handled inside one plant step
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _yield_stress(b: float, model: float, lin_c: float) -> float:
+    b = abs(b)
+    if model == FLUID_LINEAR:
+        return lin_c * b
+    if b > 1.5:
+        b = 1.5
+    return 1e3 * ((((52.962 * b - 176.51) * b + 158.79) * b + 13.708) * b + 0.1442)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def field_chain_step(cp, cs, k, i_cmd, dt, p_ups, p_downs, p_w, p_state):
+    """Amplifier -> coil -> hysteresis -> saturation -> eddy lag -> fluid lag -> T_m for one clutch.
+
+    Current amplifier: PI with pole-zero cancellation (Kp = 2 pi f L, Ki = 2 pi f R), output clamped
+    to the supply voltage with conditional integration (anti-windup). Coil: L di/dt = v - R i,
+    integrated exactly for the held voltage.
+    """
+    i_ref = min(max(i_cmd, -cp[k, CP_ILIM]), cp[k, CP_ILIM])
+    err = i_ref - cs[k, CS_I]
+    v = cp[k, CP_AMP_KP] * err + cs[k, CS_INTEG]
+    vmax = cp[k, CP_VMAX]
+    if v > vmax:
+        v = vmax
+    elif v < -vmax:
+        v = -vmax
+    else:
+        cs[k, CS_INTEG] += cp[k, CP_AMP_KI] * err * dt
+    i_inf = v * cp[k, CP_INV_R]
+    i_new = i_inf + (cs[k, CS_I] - i_inf) * cp[k, CP_DECAY_COIL]
+    cs[k, CS_I] = i_new
+    cs[k, CS_VCOIL] = v
+
+    hyst = cp[k, CP_HYST]
+    if hyst == HYST_BOUC_WEN:
+        cs[k, CS_Z] = bouc_wen_step(cs[k, CS_Z], i_new - cs[k, CS_XPREV], cp[k, CP_BW_A], cp[k, CP_BW_BETA],
+                                 cp[k, CP_BW_GAMMA], cp[k, CP_BW_N])
+        i_eff = cp[k, CP_ALPHA] * i_new + (1.0 - cp[k, CP_ALPHA]) * cs[k, CS_Z]
+    elif hyst == HYST_PREISACH:
+        p = preisach_step(p_state, i_new, p_ups, p_downs, p_w, cp[k, CP_P_SPAN])
+        i_eff = cp[k, CP_ALPHA] * i_new + (1.0 - cp[k, CP_ALPHA]) * p
+    else:
+        i_eff = i_new
+    cs[k, CS_XPREV] = i_new
+    cs[k, CS_IEFF] = i_eff
+
+    b_static = cp[k, CP_BSAT] * math.tanh(cp[k, CP_GAIN_OVER_BSAT] * i_eff)
+    cs[k, CS_B] = b_static + (cs[k, CS_B] - b_static) * cp[k, CP_DECAY_EDDY]
+    tau_target = _yield_stress(cs[k, CS_B], cp[k, CP_FLUID], cp[k, CP_LIN_C])
+    cs[k, CS_TAU] = tau_target + (cs[k, CS_TAU] - tau_target) * cp[k, CP_DECAY_FLUID]
+    cs[k, CS_TM] = cp[k, CP_KYIELD] * cs[k, CS_TAU] + cp[k, CP_DRAG]
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _advance_linear(q, v, f, d, j, h):
+    """Exact solution of J v' = F - D v over time h: returns (q, v)."""
+    if d > 0.0:
+        v_inf = f / d
+        e = math.exp(-d * h / j)
+        return q + v_inf * h + (v - v_inf) * (j / d) * (1.0 - e), v_inf + (v - v_inf) * e
+    a = f / j
+    return q + v * h + 0.5 * a * h * h, v + a * h
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _crossing_time(v, f, d, j, target, h):
+    """Time in (0, h] at which v(t) of J v' = F - D v reaches `target`, or -1 if it does not."""
+    if d > 0.0:
+        v_inf = f / d
+        den = v - v_inf
+        if den == 0.0:
+            return -1.0
+        ratio = (target - v_inf) / den
+        if ratio <= 0.0 or ratio >= 1.0:
+            return -1.0
+        t = -(j / d) * math.log(ratio)
+    else:
+        if f == 0.0:
+            return -1.0
+        t = (target - v) * j / f
+    if t <= 0.0 or t > h:
+        return -1.0
+    return t
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
+    """Advance the free joint J q'' + k_d q' + g(q) = sum_k T_c,k + T_ext (paper C eq. 4-5) by dt.
+
+    Clutch k: T_c = T_m sgn(slip) + k_b slip, slip = q_in,k - q' (paper C eq. 2); stuck (slip = 0)
+    while the torque that keeps it stuck fits in [-T_m, T_m]. Inputs are held over the step, so
+    stuck clutches have zero input acceleration.
+    """
+    j = gp[GP_J]
+    kd = gp[GP_KD]
+    q = gs[GS_Q]
+    v = gs[GS_QD]
+    g_q = gp[GP_GRAV] * math.sin(q)
+    remaining = dt
+    released = -1
+    # a held input speed may have jumped at this tick: modes follow the slip's sign where it is nonzero
+    for k in range(n_clutch):
+        slip = gs[GS_QIN] * cp[k, CP_DIR] - v
+        if slip > 0.0:
+            cs[k, CS_MODE] = 1.0
+        elif slip < 0.0:
+            cs[k, CS_MODE] = -1.0
+    for _ in range(MAX_EVENTS):
+        # forces of the slipping clutches at the current mode assignment
+        f = t_ext - g_q
+        d = kd
+        stuck_cap = 0.0
+        n_stuck = 0
+        for k in range(n_clutch):
+            vin = gs[GS_QIN] * cp[k, CP_DIR]
+            if cs[k, CS_MODE] == 0.0:
+                stuck_cap += cs[k, CS_TM]
+                n_stuck += 1
+            else:
+                f += cs[k, CS_MODE] * cs[k, CS_TM] + cp[k, CP_KB] * vin
+                d += cp[k, CP_KB]
+        if n_stuck > 0:
+            # torque the stuck clutches must supply to hold q'' = 0 at q' = q_in
+            t_req = d * v - f
+            if abs(t_req) <= stuck_cap:
+                for k in range(n_clutch):
+                    if cs[k, CS_MODE] == 0.0:
+                        share = cs[k, CS_TM] / stuck_cap if stuck_cap > 0.0 else 1.0 / n_stuck
+                        cs[k, CS_TORQUE] = t_req * share
+                q += v * remaining
+                remaining = 0.0
+                break
+            # breaks loose in the direction of the demand
+            sgn = 1.0 if t_req > 0.0 else -1.0
+            for k in range(n_clutch):
+                if cs[k, CS_MODE] == 0.0:
+                    cs[k, CS_MODE] = sgn
+                    released = k
+            continue
+        # earliest crossing of a slipping clutch's input speed
+        t_hit = remaining + 1.0
+        k_hit = -1
+        for k in range(n_clutch):
+            if k == released:
+                continue
+            vin = gs[GS_QIN] * cp[k, CP_DIR]
+            tk = _crossing_time(v, f, d, j, vin, remaining)
+            if tk > 0.0 and tk < t_hit:
+                t_hit = tk
+                k_hit = k
+        if k_hit < 0:
+            q, v = _advance_linear(q, v, f, d, j, remaining)
+            remaining = 0.0
+            break
+        q, v = _advance_linear(q, v, f, d, j, t_hit)
+        v = gs[GS_QIN] * cp[k_hit, CP_DIR]
+        remaining -= t_hit
+        cs[k_hit, CS_MODE] = 0.0
+        released = -1
+    if remaining > 0.0:
+        # event budget spent (chattering at zero torque): finish the step with the current modes
+        q += v * remaining
+    gs[GS_Q] = q
+    gs[GS_QD] = v
+    for k in range(n_clutch):
+        if cs[k, CS_MODE] != 0.0:
+            vin = gs[GS_QIN] * cp[k, CP_DIR]
+            cs[k, CS_TORQUE] = cs[k, CS_MODE] * cs[k, CS_TM] + cp[k, CP_KB] * (vin - v)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def kinematic_clutch_torque(gp, gs, cp, cs, k, v, dt):
+    """Clutch torque on an output whose speed v is imposed (locked bench or external motion).
+
+    Without backlash: T_c = T_m sgn(slip) + k_b slip (paper C eq. 2), zero at exactly zero slip (an
+    imposed-motion output has nothing for a stuck clutch to hold). With backlash b the output disk
+    (massless) sits in a gap of width b to the link: while it floats it turns with the input and
+    transmits nothing (paper C Fig. 7, "momentary decoupling"); it transmits T_c while pressed to a wall.
+    """
+    vin = gs[GS_QIN] * cp[k, CP_DIR]
+    slip = vin - v
+    if slip > 0.0:
+        mode = 1.0
+    elif slip < 0.0:
+        mode = -1.0
+    else:
+        mode = 0.0
+    torque = mode * cs[k, CS_TM] + cp[k, CP_KB] * slip
+    half = 0.5 * gp[GP_BACKLASH]
+    if half > 0.0:
+        gap = cs[k, CS_GAP]  # disk angle minus link angle
+        at_top = gap >= half and torque > 0.0
+        at_bottom = gap <= -half and torque < 0.0
+        if not (at_top or at_bottom):
+            gap += slip * dt  # floating: the disk turns with the input
+            if gap > half:
+                gap = half
+            elif gap < -half:
+                gap = -half
+            torque = 0.0
+            mode = 0.0
+        cs[k, CS_GAP] = gap
+    cs[k, CS_MODE] = mode
+    cs[k, CS_TORQUE] = torque
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def plant_step(gp, gs, cp, cs, i_cmd0, i_cmd1, motor_speed, t_ext, q_imp, v_imp,
+               p_ups, p_downs, p_w, p_state0, p_state1):
+    """One plant step of length gp[GP_DT]: field chains of every clutch, then the mechanics."""
+    dt = gp[GP_DT]
+    n_clutch = int(gp[GP_NCLUTCH])
+    field_chain_step(cp, cs, 0, i_cmd0, dt, p_ups, p_downs, p_w, p_state0)
+    if n_clutch > 1:
+        field_chain_step(cp, cs, 1, i_cmd1, dt, p_ups, p_downs, p_w, p_state1)
+    gs[GS_QIN] = gp[GP_BETA] * motor_speed
+    mode = gp[GP_MODE]
+    if mode == MODE_FREE:
+        joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt)
+    else:
+        if mode == MODE_LOCKED:
+            q_imp = 0.0
+            v_imp = 0.0
+        for k in range(n_clutch):
+            kinematic_clutch_torque(gp, gs, cp, cs, k, v_imp, dt)
+        gs[GS_Q] = q_imp
+        gs[GS_QD] = v_imp
+    total = 0.0
+    for k in range(n_clutch):
+        total += cs[k, CS_TORQUE]
+    # torque sensor: first-order mechanical bandwidth on the transmitted torque
+    gs[GS_TSENS] = total + (gs[GS_TSENS] - total) * gp[GP_TSENS_DECAY]
+    gs[GS_T] += dt
+    return total
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def measure(gp, gs, cp, cs, noise_row, out):
+    """Sensor readings at a controller tick: encoder, Hall sensors (ADC), torque sensor, current monitor."""
+    res = gp[GP_ENC_RES]
+    out[M_Q] = math.floor(gs[GS_Q] / res + 0.5) * res
+    out[M_QD_TRUE] = gs[GS_QD]
+    n_clutch = int(gp[GP_NCLUTCH])
+    for k in range(2):
+        if k < n_clutch and cp[k, CP_HALL_GAIN] > 0.0:
+            volts = cp[k, CP_HALL_GAIN] * cs[k, CS_B] + cp[k, CP_HALL_OFFSET] + noise_row[N_HALL0 + k]
+            full = cp[k, CP_HALL_RANGE]
+            levels = 2.0 ** cp[k, CP_HALL_BITS] - 1.0
+            volts = min(max(volts, 0.0), full)
+            out[M_HALL0 + k] = math.floor(volts / full * levels + 0.5) * full / levels
+        else:
+            out[M_HALL0 + k] = 0.0
+        out[M_I0 + k] = cs[k, CS_I] if k < n_clutch else 0.0
+    out[M_TORQUE] = gs[GS_TSENS] + noise_row[N_TORQUE]
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _log_row(gs, cs, n_clutch, i_cmd0, i_cmd1, t_ext, total, row):
+    row[0] = gs[GS_T]
+    row[1] = gs[GS_Q]
+    row[2] = gs[GS_QD]
+    row[3] = gs[GS_QIN]
+    row[4] = t_ext
+    row[5] = total
+    for k in range(n_clutch):
+        base = N_LOG_GLOBAL + k * N_LOG_CLUTCH
+        row[base + 0] = i_cmd0 if k == 0 else i_cmd1
+        row[base + 1] = cs[k, CS_I]
+        row[base + 2] = cs[k, CS_VCOIL]
+        row[base + 3] = cs[k, CS_B]
+        row[base + 4] = cs[k, CS_TAU]
+        row[base + 5] = cs[k, CS_TM]
+        row[base + 6] = cs[k, CS_TORQUE]
+        row[base + 7] = cs[k, CS_MODE]
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def run_ticks(gp, gs, cp, cs, p_ups, p_downs, p_w, p_state0, p_state1,
+              i_cmd, motor_cmd, t_ext, q_imp, v_imp, noise, meas,
+              tick0, n_ticks, log, log_every, ctrl_kind, ctrl_p, ctrl_s, ctrl_ref):
+    """Run controller ticks tick0 .. tick0 + n_ticks - 1 with their plant steps.
+
+    At each tick the sensors are read into meas[tick]; ctrl_kind 0 holds the commands given in
+    i_cmd[tick] / motor_cmd[tick] (open loop), ctrl_kind 1 runs the compiled antagonistic velocity
+    controller, which writes its commands into those arrays, and ctrl_kind 2 is a Python controller
+    that measured and filled in the commands before the call.
+    Plant-rate arrays (t_ext, q_imp, v_imp) are indexed by the global plant step; one log row is
+    written every `log_every` plant steps.
+    """
+    m = int(gp[GP_STEPS_PER_TICK])
+    n_clutch = int(gp[GP_NCLUTCH])
+    for tick in range(tick0, tick0 + n_ticks):
+        if ctrl_kind != 2:  # kind 2: the caller already measured (Python controller path)
+            measure(gp, gs, cp, cs, noise[tick], meas[tick])
+        if ctrl_kind == 1:
+            antagonistic_velocity_tick(ctrl_p, ctrl_s, meas[tick], ctrl_ref[tick], i_cmd[tick], motor_cmd, tick)
+        c0 = i_cmd[tick, 0]
+        c1 = i_cmd[tick, 1]
+        w = motor_cmd[tick]
+        for sub in range(m):
+            step = tick * m + sub
+            total = plant_step(gp, gs, cp, cs, c0, c1, w, t_ext[step], q_imp[step], v_imp[step],
+                               p_ups, p_downs, p_w, p_state0, p_state1)
+            if step % log_every == 0:
+                _log_row(gs, cs, n_clutch, c0, c1, t_ext[step], total, log[step // log_every])
+
+
+# --- compiled controller: antagonistic joint velocity tracking (paper C experiments) ---------------
+# parameters ctrl_p[*]
+CV_KP, CV_KI, CV_TAU_VEL, CV_DT, CV_TORQUE_PER_A, CV_BIAS_A, CV_DEADBAND_NM, CV_I_MAX, CV_KD_FF = range(9)
+CV_MOTOR_SPEED, CV_INT_LIMIT = 9, 10
+N_CV = 11
+# state ctrl_s[*]
+CVS_Q_PREV, CVS_VEL, CVS_INT, CVS_STARTED = range(4)
+N_CVS = 4
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def antagonistic_velocity_tick(p, s, meas, v_ref, i_out, motor_cmd, tick):
+    """PI on the encoder velocity -> signed torque -> antagonistic allocation (bias + deadband).
+
+    Velocity: backward difference of the 17-bit encoder through a first-order filter. The positive
+    torque goes to clutch 0 (CCW input), the negative to clutch 1 (CW input); the idle clutch keeps a
+    bias current. The motor runs at the speed the safety layer allows (held in p[CV_MOTOR_SPEED]).
+    """
+    dt = p[CV_DT]
+    q = meas[M_Q]
+    if s[CVS_STARTED] == 0.0:
+        s[CVS_Q_PREV] = q
+        s[CVS_STARTED] = 1.0
+    raw = (q - s[CVS_Q_PREV]) / dt
+    s[CVS_Q_PREV] = q
+    a = dt / (p[CV_TAU_VEL] + dt)
+    s[CVS_VEL] += a * (raw - s[CVS_VEL])
+    err = v_ref - s[CVS_VEL]
+    s[CVS_INT] += p[CV_KI] * err * dt
+    lim = p[CV_INT_LIMIT]
+    s[CVS_INT] = min(max(s[CVS_INT], -lim), lim)
+    torque = p[CV_KP] * err + s[CVS_INT] + p[CV_KD_FF] * v_ref
+    i_pos, i_neg = allocate_antagonistic(torque, p[CV_TORQUE_PER_A], p[CV_BIAS_A], p[CV_DEADBAND_NM], p[CV_I_MAX])
+    i_out[0] = i_pos
+    i_out[1] = i_neg
+    motor_cmd[tick] = p[CV_MOTOR_SPEED]
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def allocate_antagonistic(torque, torque_per_a, bias_a, deadband_nm, i_max):
+    """Split a signed torque command over the CCW (+) and CW (-) clutch currents.
+
+    Inside the deadband both clutches hold the bias current (their torques cancel); outside it the
+    clutch in the torque's direction carries bias + |T| / k_T, the other stays at the bias.
+    """
+    mag = abs(torque)
+    extra = 0.0 if mag <= deadband_nm else (mag - deadband_nm) / torque_per_a
+    drive = min(bias_a + extra, i_max)
+    if torque >= 0.0:
+        return drive, bias_a
+    return bias_a, drive
+
+
+def empty_preisach():
+    """Placeholder relay arrays for plants without Preisach hysteresis (numba needs typed arrays)."""
+    z = np.zeros(1)
+    return z, z.copy(), z.copy(), z.copy(), z.copy()

@@ -1,0 +1,175 @@
+"""The multi-rate simulation loop: plant at sim.plant_rate_Hz, controller at control.rate_Hz (ZOH).
+
+`simulate` is the one entry point. Open-loop runs and the compiled controllers run entirely inside
+the kernel; a Python controller (any object with ``step(t, meas) -> (i0, i1, motor_rpm)``) is
+called once per tick between kernel calls. Noise is drawn up front from the seed, so a run is a
+pure function of (config, inputs, seed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from mract.config import Actuator
+from mract.errors import InputError
+from mract.sim import kernels
+from mract.sim import layout as L
+from mract.sim.plant import PlantArrays, build, set_initial
+
+RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
+
+
+@dataclass
+class CompiledController:
+    """A controller that runs inside the kernel: kind code, parameter/state arrays, per-tick reference."""
+
+    kind: int
+    params: np.ndarray
+    state: np.ndarray
+    reference: Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass
+class SimResult:
+    actuator: Actuator
+    dt: float
+    dt_ctrl: float
+    log_every: int
+    log: dict[str, np.ndarray]
+    t_tick: np.ndarray
+    meas: np.ndarray
+    i_cmd: np.ndarray
+    motor_rpm: np.ndarray
+    extra: dict = field(default_factory=dict)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every logged signal at the log rate, plus the tick-rate signals sampled onto it."""
+        cols = dict(self.log)
+        if self.actuator.clutch.count == 1:
+            cols = {k: v for k, v in cols.items() if not k.startswith("c1_")}
+        idx = np.minimum((np.arange(len(cols["t_s"])) * self.log_every) // round(self.dt_ctrl / self.dt),
+                         len(self.t_tick) - 1)
+        for j, name in enumerate(L.MEAS_NAMES):
+            cols["meas_" + name] = self.meas[idx, j]
+        cols["motor_rpm"] = self.motor_rpm[idx]
+        return cols
+
+    def save(self, path: Path) -> Path:
+        """Write all signals to Parquet (or CSV when the suffix says so)."""
+        import pandas as pd
+
+        frame = pd.DataFrame(self.columns())
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix == ".csv":
+            frame.to_csv(path, index=False)
+        else:
+            frame.to_parquet(path, index=False)
+        return path
+
+
+def _per_tick(value, t_tick, width, name):
+    if value is None:
+        return None
+    arr = np.asarray(value(t_tick) if callable(value) else value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full((t_tick.size,) if width == 1 else (t_tick.size, width), float(arr))
+    elif width > 1 and arr.ndim == 1 and arr.size == width:
+        arr = np.tile(arr, (t_tick.size, 1))
+    expected = (t_tick.size,) if width == 1 else (t_tick.size, width)
+    if arr.shape != expected:
+        raise InputError(name, f"shape {arr.shape}", f"shape {expected}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(name, "non-finite values", "finite numbers")
+    return arr
+
+
+def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None, t_ext=None, motion=None,
+             controller=None, q0: float = 0.0, qd0: float = 0.0, log_every: int | None = None,
+             seed: int | None = None, progress: Callable[[int, int], None] | None = None) -> SimResult:
+    """Simulate the actuator for `duration_s`.
+
+    currents: clutch current commands in A, (i0, i1) constants or f(t_tick) -> (n, 2); open loop only.
+    motor_rpm: motor speed, constant or f(t_tick); default the config's motor.speed_rpm.
+    t_ext: external joint torque in N m, f(t_plant) -> (n,).
+    motion: imposed joint motion for mechanics.mode = "prescribed", f(t_plant) -> (q, qd).
+    controller: a CompiledController, or a Python object with step(t, meas) -> (i0, i1, motor_rpm).
+    log_every: log one plant step in this many (default: one row per controller tick).
+    """
+    if not (duration_s > 0 and math.isfinite(duration_s)):
+        raise InputError("duration", duration_s, "a positive number of seconds")
+    plant = build(act)
+    dt = plant.gp[L.GP_DT]
+    m = int(plant.gp[L.GP_STEPS_PER_TICK])
+    n_ticks = max(1, int(round(duration_s / (dt * m))))
+    n_steps = n_ticks * m
+    t_tick = np.arange(n_ticks) * dt * m
+    t_plant = np.arange(n_steps) * dt
+    log_every = m if log_every is None else int(log_every)
+    if log_every < 1:
+        raise InputError("log_every", log_every, "an integer >= 1")
+
+    default_rpm = act.motor.speed_rpm
+    rpm = _per_tick(default_rpm if motor_rpm is None else motor_rpm, t_tick, 1, "motor_rpm")
+    if np.any(np.abs(rpm) > act.motor.speed_limit_rpm * (1 + 1e-12)):
+        raise InputError("motor_rpm", float(np.max(np.abs(rpm))), f"|speed| <= motor.speed_limit_rpm = {act.motor.speed_limit_rpm:g}")
+    motor_cmd = rpm * RPM
+    i_cmd = _per_tick(currents, t_tick, 2, "currents")
+    if i_cmd is None:
+        i_cmd = np.zeros((n_ticks, 2))
+    text = np.zeros(n_steps) if t_ext is None else _per_tick(t_ext, t_plant, 1, "t_ext")
+    if act.mechanics.mode == "prescribed":
+        if motion is None:
+            raise InputError("motion", None, "an imposed motion f(t) -> (q, qd) for mechanics.mode = 'prescribed'")
+        q_imp, v_imp = (np.asarray(a, dtype=float) for a in motion(t_plant))
+    else:
+        q_imp = v_imp = np.zeros(n_steps)
+
+    rng = np.random.default_rng(act.sim.seed if seed is None else seed)
+    noise = np.zeros((n_ticks, L.N_NOISE))
+    noise[:, L.N_HALL0] = rng.normal(0.0, 1.0, n_ticks) * act.sensors.hall_noise_V
+    noise[:, L.N_HALL1] = rng.normal(0.0, 1.0, n_ticks) * act.sensors.hall_noise_V
+    noise[:, L.N_TORQUE] = rng.normal(0.0, 1.0, n_ticks) * act.sensors.torque_noise_Nm
+    meas = np.zeros((n_ticks, L.N_M))
+    log = np.zeros(((n_steps + log_every - 1) // log_every, L.N_LOG))
+    set_initial(plant, q0, qd0, float(motor_cmd[0]))
+    if act.mechanics.mode == "prescribed":
+        plant.gs[L.GS_Q], plant.gs[L.GS_QD] = q_imp[0], v_imp[0]
+
+    args = (plant.gp, plant.gs, plant.cp, plant.cs, plant.p_ups, plant.p_downs, plant.p_w,
+            plant.p_state0, plant.p_state1, i_cmd, motor_cmd, text, q_imp, v_imp, noise, meas)
+    dummy = np.zeros(1)
+    dummy_ref = np.zeros(n_ticks)
+    if isinstance(controller, CompiledController):
+        ref = _per_tick(controller.reference, t_tick, 1, "reference")
+        _run_chunked(args, n_ticks, log, log_every, controller.kind, controller.params, controller.state, ref, progress)
+    elif controller is None:
+        _run_chunked(args, n_ticks, log, log_every, 0, dummy, dummy, dummy_ref, progress)
+    else:
+        if hasattr(controller, "reset"):
+            controller.reset()
+        for tick in range(n_ticks):
+            kernels.measure(plant.gp, plant.gs, plant.cp, plant.cs, noise[tick], meas[tick])
+            i0, i1, w_rpm = controller.step(float(t_tick[tick]), meas[tick])
+            if abs(w_rpm) > act.motor.speed_limit_rpm * (1 + 1e-12):
+                raise InputError("controller motor_rpm", w_rpm, f"|speed| <= {act.motor.speed_limit_rpm:g}")
+            i_cmd[tick, 0], i_cmd[tick, 1], motor_cmd[tick] = i0, i1, w_rpm * RPM
+            rpm[tick] = w_rpm
+            kernels.run_ticks(*args, tick, 1, log, log_every, 2, dummy, dummy, dummy_ref)
+            if progress is not None and tick % 1000 == 0:
+                progress(tick, n_ticks)
+    rpm = motor_cmd / RPM
+    cols = {name: log[:, j] for j, name in enumerate(L.log_columns())}
+    return SimResult(act, dt, dt * m, log_every, cols, t_tick, meas, i_cmd, rpm)
+
+
+def _run_chunked(args, n_ticks, log, log_every, kind, p, s, ref, progress, chunk: int = 20000):
+    for start in range(0, n_ticks, chunk):
+        n = min(chunk, n_ticks - start)
+        kernels.run_ticks(*args, start, n, log, log_every, kind, p, s, ref)
+        if progress is not None:
+            progress(start + n, n_ticks)
