@@ -12,7 +12,9 @@ import numpy as np
 
 # MRF-132DG yield stress fit (REFERENCE.md, "MR fluid data"): tau_y in kPa for B in T, valid to ~1.5 T.
 MRF132DG_POLY_KPA = (52.962, -176.51, 158.79, 13.708, 0.1442)
-MRF132DG_B_MAX_T = 1.5
+# The quartic peaks at 1.1643 T (50.1 kPa) and dips after it; the fluid saturates instead, so the
+# stress is held at the peak beyond it (monotone, as a saturating fluid is).
+MRF132DG_B_MAX_T = 1.1643388566
 # Paper A, eq. 4: tau_y = c * B with c = 56.135 Pa per mT of B = 56.135e3 Pa/T.
 PAPER_A_C_PA_PER_T = 56.135e3
 
@@ -21,9 +23,9 @@ def yield_stress_mrf132dg(b_tesla):
     """Yield stress of MRF-132DG, tau_y(B) in Pa.
 
     tau_y[kPa] = 52.962 B^4 - 176.51 B^3 + 158.79 B^2 + 13.708 B + 0.1442 (REFERENCE.md, MRF-132DG fit).
-    Uses |B| (the fluid does not care about field polarity); B is clipped at 1.5 T where the fit ends,
-    so the stress saturates instead of following the quartic past its range. At B = 0 the fit's
-    constant (0.14 kPa) is the off-state stress.
+    Uses |B| (the fluid does not care about field polarity); B is clipped at the fit's peak, 1.164 T,
+    so the stress saturates at 50.1 kPa instead of following the quartic's dip past it. At B = 0 the
+    fit's constant (0.14 kPa) is the off-state stress.
     """
     b = np.minimum(np.abs(b_tesla), MRF132DG_B_MAX_T)
     a4, a3, a2, a1, a0 = MRF132DG_POLY_KPA

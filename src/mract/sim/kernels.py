@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from mract.physics.fluid import MRF132DG_B_MAX_T
 from mract.physics.hysteresis import bouc_wen_step, preisach_step
 from mract.sim.layout import (
     CP_ALPHA, CP_AMP_KI, CP_AMP_KP, CP_BSAT, CP_BW_A, CP_BW_BETA, CP_BW_GAMMA, CP_BW_N, CP_DIR,
@@ -40,8 +41,8 @@ def _yield_stress(b: float, model: float, lin_c: float) -> float:
     b = abs(b)
     if model == FLUID_LINEAR:
         return lin_c * b
-    if b > 1.5:
-        b = 1.5
+    if b > MRF132DG_B_MAX_T:
+        b = MRF132DG_B_MAX_T
     return 1e3 * ((((52.962 * b - 176.51) * b + 158.79) * b + 13.708) * b + 0.1442)
 
 
