@@ -34,7 +34,13 @@ def register(name: str, *, default_config: str, paper: str, summary: str, refere
     """Decorator that adds an experiment function to the registry under `name`."""
 
     def wrap(fn):
-        REGISTRY[name] = Experiment(name, fn, default_config, paper, summary, reference or {})
+        def run(config, out, **kw):
+            out = Path(out)
+            out.mkdir(parents=True, exist_ok=True)
+            return fn(config, out, **kw)
+
+        run.__doc__ = fn.__doc__
+        REGISTRY[name] = Experiment(name, run, default_config, paper, summary, reference or {})
         return fn
 
     return wrap

@@ -1,0 +1,48 @@
+"""Printing metrics on the terminal (rich)."""
+
+from __future__ import annotations
+
+import json
+
+from rich.console import Console
+from rich.table import Table
+
+console = Console(stderr=False)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (dict, list)):
+        text = json.dumps(v, default=float)
+        return text if len(text) < 90 else text[:87] + "..."
+    return str(v)
+
+
+def print_metrics(name: str, metrics: dict) -> None:
+    table = Table(title=name, show_header=True)
+    table.add_column("metric")
+    table.add_column("value")
+    for key in sorted(metrics):
+        table.add_row(key, _fmt(metrics[key]))
+    console.print(table)
+
+
+def progress(description: str):
+    """A rich progress bar; use as `with progress("runs") as bar: ... bar(done, total)`."""
+    from contextlib import contextmanager
+
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    @contextmanager
+    def ctx():
+        with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                      TimeRemainingColumn(), transient=True) as prog:
+            task = prog.add_task(description, total=None)
+
+            def update(done: int, total: int) -> None:
+                prog.update(task, completed=done, total=total)
+
+            yield update
+
+    return ctx()
