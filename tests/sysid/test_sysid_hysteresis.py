@@ -92,3 +92,20 @@ def test_errors():
         fit_preisach(x, x[:50])
     with pytest.raises(InputError, match="preisach.cells"):
         fit_preisach(x, x, cells=1)
+
+
+def test_loop_sense_and_alpha_above_one():
+    """With A, beta > 0 the physics Bouc-Wen loop has its ascending branch on top (negative
+    'remanence' after a positive excursion); a magnetic-sense loop needs alpha > 1."""
+    up = np.linspace(0.0, 3.0, 301)
+    x = np.r_[up, up[::-1][1:]]
+    y = bouc_wen_response(x, 0.9, 1.0, 5.0, 1.0, 1.0)
+    assert y[-1] < 0  # back at x = 0 after +3: z = -1/(beta + gamma)
+    xs = excitation(1500)
+    rng = np.random.default_rng(3)
+    clean = 0.8 * bouc_wen_response(xs, 1.5, 1.0, 3.0, 0.5, 1.0)  # (1 - alpha) < 0: descending branch on top
+    yd = clean + NOISE * rng.standard_normal(xs.size)
+    boxed = fit_bouc_wen(xs, yd)  # alpha limited to the config's [0, 1]
+    free = fit_bouc_wen(xs, yd, alpha_max=3.0)
+    assert free.rmse < 1.05 * NOISE < 0.5 * boxed.rmse
+    assert free.params["alpha"] == pytest.approx(1.5, rel=0.05)

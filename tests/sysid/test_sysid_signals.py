@@ -137,7 +137,7 @@ def test_grammar_round_trip(kind, data):
         elif key == "fmax":
             v = repr(data.draw(st.floats(min_value=6.0, max_value=50.0)))
         elif key in ("fmin",):
-            v = repr(data.draw(st.floats(min_value=0.1, max_value=5.9)))
+            v = repr(data.draw(st.floats(min_value=0.1, max_value=4.9)))  # below the default fmax
         else:
             v = repr(data.draw(_values))
         parts.append(f"{key}={v}")

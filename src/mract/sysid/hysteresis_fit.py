@@ -112,12 +112,20 @@ def _check_xy(x, y):
     return x, y
 
 
-def fit_bouc_wen(x, y, A: float = 1.0, starts: int | None = None) -> HysteresisFit:
+def fit_bouc_wen(x, y, A: float = 1.0, starts: int | None = None, alpha_max: float = 1.0) -> HysteresisFit:
     """Fit ``y = gain * bouc_wen_response(x, alpha, A, beta, gamma, n)`` by least squares.
 
-    Bounds: ``alpha`` in [0, 1], ``beta`` in [0, 1e3 / X], ``|gamma| <= 1e3 / X`` (X = peak |x|),
+    Sense of the loop: with ``A, beta > 0`` the term ``z`` switches towards ``sign(dx) zmax`` right
+    after each reversal, so ``(1 - alpha) z`` makes the *ascending* branch the upper one (the
+    structural-mechanics sense; a ferromagnetic B(i) loop with positive remanence is the opposite).
+    Such data need ``alpha > 1`` (a negative weight on ``z``): raise ``alpha_max`` to allow it; the
+    default keeps the config's range ``[0, 1]``.
+
+    Bounds: ``alpha`` in [0, alpha_max], ``beta`` in [0, 100 / X], ``|gamma| <= 100 / X`` (X = peak |x|;
+    loops down to 1 % of the excursion),
     ``n`` in [1, 4] (the config's range), ``|gain|`` at most 1e3 times the data's scale. Starts: loop widths ``1/beta`` of 1, 1/4 and 1/16 of X,
-    ``gamma`` 0 and ``beta/2``, ``n`` 1 and 2; the lowest cost wins. ``extra["stderr"]`` holds the
+    ``gamma`` 0 and ``beta/2``, ``n`` 1 and 2; each runs 25 evaluations, the lowest cost is then
+    polished to convergence. ``extra["stderr"]`` holds the
     linearized standard errors of the fitted parameters.
     """
     x, y = _check_xy(x, y)
@@ -131,8 +139,10 @@ def fit_bouc_wen(x, y, A: float = 1.0, starts: int | None = None) -> HysteresisF
         return gain * _bw_loop(x, alpha, A, beta, gamma, n, 0.0) - y
 
     gmax = 1e3 * (float(np.max(np.abs(y))) / X + abs(lin) + 1e-12)
-    lo = np.array([-gmax, 0.0, 0.0, -1e3 / X, 1.0])
-    hi = np.array([gmax, 1.0, 1e3 / X, 1e3 / X, 4.0])
+    if not alpha_max > 0:
+        raise InputError("bouc_wen.alpha_max", alpha_max, "a number > 0")
+    lo = np.array([-gmax, 0.0, 0.0, -100.0 / X, 1.0])
+    hi = np.array([gmax, float(alpha_max), 100.0 / X, 100.0 / X, 4.0])
     inits = []
     for width in (1.0, 0.25, 1.0 / 16.0):
         beta = 1.0 / (width * X)
@@ -140,21 +150,28 @@ def fit_bouc_wen(x, y, A: float = 1.0, starts: int | None = None) -> HysteresisF
             for n in (1.0, 2.0):
                 # n > 1: z saturates at (A/(beta+gamma))^(1/n); rescale beta so the loop width is similar
                 b = beta ** n if n > 1 else beta
-                inits.append([lin, 0.5, b, gfrac * b, n])
+                inits.append([lin, 0.5 * min(alpha_max, 1.0), b, gfrac * b, n])
     if starts is not None:
         inits = inits[: max(1, int(starts))]
-    best = None
-    for p0 in inits:
+    def run(p0, nfev):
         p0 = np.minimum(np.maximum(np.asarray(p0, dtype=float), lo), hi)
         p0 = np.where(p0 <= lo, lo + 1e-9 * (hi - lo), np.where(p0 >= hi, hi - 1e-9 * (hi - lo), p0))
         try:
-            r = least_squares(resid, p0, bounds=(lo, hi), x_scale="jac", max_nfev=400)
+            r = least_squares(resid, p0, bounds=(lo, hi), x_scale="jac", max_nfev=nfev)
         except (ValueError, FloatingPointError):
-            continue
-        if not np.isfinite(r.cost):
-            continue
-        if best is None or r.cost < best.cost:
+            return None
+        return r if np.isfinite(r.cost) else None
+
+    # screen every start briefly, then polish the best
+    best = None
+    for p0 in inits:
+        r = run(p0, 25)
+        if r is not None and (best is None or r.cost < best.cost):
             best = r
+    if best is not None and best.status == 0:  # stopped by the evaluation budget
+        polished = run(best.x, 400)
+        if polished is not None and polished.cost <= best.cost:
+            best = polished
     if best is None:
         raise InputError("hysteresis.data", "no convergent fit", "data a Bouc-Wen model can describe")
     gain, alpha, beta, gamma, n = (float(v) for v in best.x)
