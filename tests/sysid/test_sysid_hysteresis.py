@@ -32,8 +32,8 @@ def test_relay_matrix_reproduces_preisach_response():
 @pytest.mark.parametrize("true, noise, rel", [
     (dict(gain=1.8, alpha=0.3, beta=2.0, gamma=0.5, n=1.5), NOISE, 0.05),
     # the config defaults' loop shape: z saturates at 1/(beta+gamma) = 0.17, so the loop is only
-    # 0.06 peak to peak in y and beta, gamma trade off (standard errors 5 % and 8 % even at 0.001 noise)
-    (dict(gain=0.6, alpha=0.7, beta=5.0, gamma=1.0, n=1.0), 0.1 * NOISE, 0.25),
+    # 0.06 peak to peak in y and beta, gamma trade off strongly: it takes 1e-4 noise to pin gamma to 25 %
+    (dict(gain=0.6, alpha=0.7, beta=5.0, gamma=1.0, n=1.0), 0.01 * NOISE, 0.25),
 ])
 def test_bouc_wen_fit_recovers_parameters(true, noise, rel):
     rng = np.random.default_rng(0)
@@ -95,15 +95,16 @@ def test_errors():
 
 
 def test_loop_sense_and_alpha_above_one():
-    """With A, beta > 0 the physics Bouc-Wen loop has its ascending branch on top (negative
-    'remanence' after a positive excursion); a magnetic-sense loop needs alpha > 1."""
+    """With A, beta > 0 the physics Bouc-Wen loop has the magnetic sense (positive remanence after a
+    positive excursion, ascending branch below); friction-sense data need alpha > 1."""
     up = np.linspace(0.0, 3.0, 301)
     x = np.r_[up, up[::-1][1:]]
     y = bouc_wen_response(x, 0.9, 1.0, 5.0, 1.0, 1.0)
-    assert y[-1] < 0  # back at x = 0 after +3: z = -1/(beta + gamma)
+    assert y[-1] == pytest.approx(0.1 / 6.0, rel=1e-3)  # back at x = 0 after +3: z = -1/(beta + gamma)
+    assert y[150] < y[-151]  # ascending branch below the descending one at x = 1.5
     xs = excitation(1500)
     rng = np.random.default_rng(3)
-    clean = 0.8 * bouc_wen_response(xs, 1.5, 1.0, 3.0, 0.5, 1.0)  # (1 - alpha) < 0: descending branch on top
+    clean = 0.8 * bouc_wen_response(xs, 1.5, 1.0, 3.0, 0.5, 1.0)  # (1 - alpha) < 0: friction sense
     yd = clean + NOISE * rng.standard_normal(xs.size)
     boxed = fit_bouc_wen(xs, yd)  # alpha limited to the config's [0, 1]
     free = fit_bouc_wen(xs, yd, alpha_max=3.0)

@@ -3,8 +3,11 @@
 Two models, both as numba-compiled steps that the simulator kernel calls and Python can call too:
 
 * Bouc-Wen (Bouc 1967, Wen 1976): dz = A dx - beta |dx| |z|^(n-1) z - gamma dx |z|^n, output
-  y = alpha x + (1 - alpha) z. With x the coil current in A, y is the "effective" current that the
-  saturating B(i) curve sees; at x = 0 after a positive excursion y = (1 - alpha) z > 0 is remanence.
+  y = x - (1 - alpha) z. With x the coil current in A, y is the "effective" current that the
+  saturating B(i) curve sees. z is the bounded, *leading* (elastic, friction-sense) variable: it flips
+  to +-z_max soon after each reversal, so x - z is the lagging (plastic) part, and subtracting it
+  gives the magnetic sense: after a positive excursion z = -z_max at x = 0, so y = (1 - alpha) z_max
+  > 0 is remanence, and the ascending branch lies below the descending one. alpha = 1: no loop.
 * Discrete Preisach (Mayergoyz 1991): a triangular grid of relays with up/down switching currents
   a >= b on [-span, span]; each relay is +1 above a, -1 below b, else keeps its state; output is the
   weighted sum, scaled so the saturated output is +-span. Gaussian weights around the diagonal
@@ -65,14 +68,14 @@ def preisach_step(state: np.ndarray, x: float, ups: np.ndarray, downs: np.ndarra
 
 def bouc_wen_response(x: np.ndarray, alpha: float, a: float, beta: float, gamma: float, n: float,
                       z0: float = 0.0) -> np.ndarray:
-    """Bouc-Wen output y = alpha x + (1 - alpha) z along an input sequence (for fitting and plots)."""
+    """Bouc-Wen output y = x - (1 - alpha) z along an input sequence (for fitting and plots)."""
     z = z0
     y = np.empty_like(np.asarray(x, dtype=float))
     prev = float(x[0])
     for k, xk in enumerate(np.asarray(x, dtype=float)):
         z = bouc_wen_step(z, xk - prev, a, beta, gamma, n)
         prev = xk
-        y[k] = alpha * xk + (1.0 - alpha) * z
+        y[k] = xk - (1.0 - alpha) * z
     return y
 
 

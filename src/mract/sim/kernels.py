@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from mract.control.allocation import allocate_antagonistic
 from mract.physics.fluid import MRF132DG_B_MAX_T
 from mract.physics.hysteresis import bouc_wen_step, preisach_step
 from mract.sim.layout import (
@@ -73,7 +74,7 @@ def field_chain_step(cp, cs, k, i_cmd, dt, p_ups, p_downs, p_w, p_state):
     if hyst == HYST_BOUC_WEN:
         cs[k, CS_Z] = bouc_wen_step(cs[k, CS_Z], i_new - cs[k, CS_XPREV], cp[k, CP_BW_A], cp[k, CP_BW_BETA],
                                  cp[k, CP_BW_GAMMA], cp[k, CP_BW_N])
-        i_eff = cp[k, CP_ALPHA] * i_new + (1.0 - cp[k, CP_ALPHA]) * cs[k, CS_Z]
+        i_eff = i_new - (1.0 - cp[k, CP_ALPHA]) * cs[k, CS_Z]
     elif hyst == HYST_PREISACH:
         p = preisach_step(p_state, i_new, p_ups, p_downs, p_w, cp[k, CP_P_SPAN])
         i_eff = cp[k, CP_ALPHA] * i_new + (1.0 - cp[k, CP_ALPHA]) * p
@@ -379,24 +380,3 @@ def antagonistic_velocity_tick(p, s, meas, v_ref, i_out, motor_cmd, tick):
     i_out[0] = i_pos
     i_out[1] = i_neg
     motor_cmd[tick] = p[CV_MOTOR_SPEED]
-
-
-@njit(cache=True, fastmath=True, error_model="numpy")
-def allocate_antagonistic(torque, torque_per_a, bias_a, deadband_nm, i_max):
-    """Split a signed torque command over the CCW (+) and CW (-) clutch currents.
-
-    Inside the deadband both clutches hold the bias current (their torques cancel); outside it the
-    clutch in the torque's direction carries bias + |T| / k_T, the other stays at the bias.
-    """
-    mag = abs(torque)
-    extra = 0.0 if mag <= deadband_nm else (mag - deadband_nm) / torque_per_a
-    drive = min(bias_a + extra, i_max)
-    if torque >= 0.0:
-        return drive, bias_a
-    return bias_a, drive
-
-
-def empty_preisach():
-    """Placeholder relay arrays for plants without Preisach hysteresis (numba needs typed arrays)."""
-    z = np.zeros(1)
-    return z, z.copy(), z.copy(), z.copy(), z.copy()

@@ -57,7 +57,7 @@ class ClutchChannel:
         self.i = coil_step(self.i, self.v_coil, c.resistance_ohm, c.inductance_H, dt)
         if f.hysteresis == "bouc-wen":
             self.z = bouc_wen_step(self.z, self.i - self.i_prev, f.bw_A, f.bw_beta, f.bw_gamma, f.bw_n)
-            i_eff = f.hysteresis_alpha * self.i + (1.0 - f.hysteresis_alpha) * self.z
+            i_eff = self.i - (1.0 - f.hysteresis_alpha) * self.z
         elif f.hysteresis == "preisach":
             ups, downs, w = self.grid
             p = preisach_step(self.relays, self.i, ups, downs, w, f.preisach_span_A)

@@ -5,7 +5,7 @@ an input ``x`` (coil current) and a measured output ``y`` (field or torque), bot
 demagnetized start.
 
 * Bouc-Wen (Bouc 1967, Wen 1976), as in ``bouc_wen_response``:
-  ``dz = A dx - beta |dx| |z|^(n-1) z - gamma dx |z|^n``, ``y_model = gain (alpha x + (1 - alpha) z)``.
+  ``dz = A dx - beta |dx| |z|^(n-1) z - gamma dx |z|^n``, ``y_model = gain (x - (1 - alpha) z)``.
   ``A`` and the scale of ``z`` are not separately identifiable from data (``z -> c z`` maps
   ``(A, beta, gamma)`` to ``(A/c, beta c^(n-1), gamma c^(n-1))`` and ``gain (1 - alpha)`` absorbs ``c``),
   so ``A`` is held at a chosen value (default 1, the usual normalization) and
@@ -44,7 +44,7 @@ def _bw_loop(x: np.ndarray, alpha: float, a: float, beta: float, gamma: float, n
     for k in range(x.shape[0]):
         z = bouc_wen_step(z, x[k] - prev, a, beta, gamma, n)
         prev = x[k]
-        y[k] = alpha * x[k] + (1.0 - alpha) * z
+        y[k] = x[k] - (1.0 - alpha) * z
     return y
 
 
@@ -116,10 +116,10 @@ def fit_bouc_wen(x, y, A: float = 1.0, starts: int | None = None, alpha_max: flo
     """Fit ``y = gain * bouc_wen_response(x, alpha, A, beta, gamma, n)`` by least squares.
 
     Sense of the loop: with ``A, beta > 0`` the term ``z`` switches towards ``sign(dx) zmax`` right
-    after each reversal, so ``(1 - alpha) z`` makes the *ascending* branch the upper one (the
-    structural-mechanics sense; a ferromagnetic B(i) loop with positive remanence is the opposite).
-    Such data need ``alpha > 1`` (a negative weight on ``z``): raise ``alpha_max`` to allow it; the
-    default keeps the config's range ``[0, 1]``.
+    after each reversal, so ``x - (1 - alpha) z`` puts the *ascending* branch below the descending
+    one: the ferromagnetic sense, positive remanence after a positive excursion. Data with the
+    opposite (friction) sense need ``alpha > 1``: raise ``alpha_max`` to allow it; the default
+    keeps the config's range ``[0, 1]``.
 
     Bounds: ``alpha`` in [0, alpha_max], ``beta`` in [0, 100 / X], ``|gamma| <= 100 / X`` (X = peak |x|;
     loops down to 1 % of the excursion),

@@ -1,0 +1,67 @@
+"""The CLI as a user runs it: real subprocesses, exit codes, one-line errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+MRACT = [sys.executable, "-m", "mract.cli"]
+
+
+def run(*args, cwd=None):
+    return subprocess.run([*MRACT, *args], capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+@pytest.mark.parametrize("args,field", [
+    (["simulate", "antagonistic-joint", "--duration", "-1"], "duration"),
+    (["simulate", "no-such", "--duration", "1"], "config"),
+    (["simulate", "antagonistic-joint", "--duration", "1", "--torque", "sine:amp=x"], "--torque.amp"),
+    (["simulate", "antagonistic-joint", "--duration", "1", "--motor-rpm", "9000"], "motor_rpm"),
+    (["experiment", "no-such-experiment"], "experiment"),
+    (["reproduce", "--only", "nope", "--out", "x"], "--only"),
+])
+def test_bad_input_is_one_line_exit_2(args, field, tmp_path):
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and field in lines[0] and "Traceback" not in r.stderr
+
+
+def test_bad_config_file_names_the_field(tmp_path):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('name = "x"\n[coil]\nresistance_ohm = -3\n')
+    r = run("simulate", str(cfg), "--duration", "0.1")
+    assert r.returncode == 2
+    assert r.stderr.strip() == "error: coil.resistance_ohm: got -3.0; allowed: > 0"
+
+
+def test_simulate_writes_data_metrics_and_figure(tmp_path):
+    out = tmp_path / "sim"
+    r = run("simulate", "antagonistic-joint", "--duration", "0.5", "--current", "0.2;0", "--torque", "10",
+            "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["rows"] == 500 and metrics["max_current_A"] == pytest.approx(0.2, rel=0.01)
+    assert (out / "simulation.parquet").stat().st_size > 0 and (out / "simulation.png").stat().st_size > 0
+
+
+def test_simulate_imposed_motion(tmp_path):
+    out = tmp_path / "sim"
+    r = run("simulate", "antagonistic-joint", "--duration", "1", "--current", "0.2", "--motion",
+            "sine:amp=0.35,freq=0.32", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    import pandas as pd
+
+    frame = pd.read_parquet(out / "simulation.parquet")
+    assert frame["c0_t_c_Nm"].max() > 14 and frame["c0_t_c_Nm"].min() < -14
+
+
+def test_reproduce_one_experiment_writes_report(tmp_path):
+    r = run("reproduce", "--only", "torque-velocity", "--out", str(tmp_path / "rep"))
+    assert r.returncode == 0, r.stderr
+    report = (tmp_path / "rep" / "report.md").read_text()
+    assert "torque-velocity" in report and "torque_velocity.png" in report
+    metrics = json.loads((tmp_path / "rep" / "metrics.json").read_text())
+    assert abs(metrics["torque-velocity"]["switch_velocity_deg_s"] - 6.0) < 0.3
