@@ -1,0 +1,337 @@
+"""Torque controllers (a)-(d) of issue 3 and their registry.
+
+Every controller is a Python object for `mract.sim.loop.simulate`: `reset()` and
+`step(t, meas) -> (i0_A, i1_A, motor_rpm)`, called once per control tick (fixed sample time
+dt = 1/control.rate_Hz, ZOH). Each one knows only the bench's sensors (`meas`, see
+`mract.sim.layout.MEAS_NAMES`) and the `BenchModels` identified from them
+(`mract.control.estimators.identify_bench`); none reads the plant's config. Every output current
+is clipped to the amplifier's rated current.
+
+* ``sensor-pid`` -- paper A configuration 2: PID on the torque sensor.
+* ``hall-pid`` -- paper A configuration 1: PID on the torque estimate T^ = ARX(T_s(Hall)),
+  paper A eq. 3-6.
+* ``model-reference-ff`` -- paper B Fig. 5: the PID (Kp = 0.005, Ki = 0.5, Kd = 0, 1 ms) closes
+  its loop on the current-driven model's torque; its output current drives the clutch open loop.
+* ``mract`` -- inverse static map + inverse eddy lag (lead) feedforward in the Hall-field domain,
+  with a branch-switching inverse of the identified current -> field hysteresis, plus a fast PI loop
+  on the Hall field (the Hall sensor sees B after the eddy lag, so the loop closes around the lag).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from mract.control.estimators import ArxEstimator, BenchModels, CurrentModelEstimator
+from mract.control.pid import PID
+from mract.errors import InputError
+from mract.sim.layout import M_HALL0, M_TORQUE
+
+
+class RefTable:
+    """A reference r(t) sampled on the control ticks, evaluated in blocks (vectorized) as needed."""
+
+    BLOCK = 8192
+
+    def __init__(self, reference: Callable[[np.ndarray], np.ndarray], dt: float):
+        self.reference = reference
+        self.dt = dt
+        self.values: list[float] = []
+
+    def __call__(self, t: float) -> float:
+        k = int(round(t / self.dt))
+        while k >= len(self.values):
+            n0 = len(self.values)
+            tt = (n0 + np.arange(self.BLOCK)) * self.dt
+            self.values.extend(np.asarray(self.reference(tt), dtype=float).tolist())
+        return self.values[k]
+
+
+def operating_torque(reference, duration_s: float = 4.0) -> float:
+    """Mean of the reference over its first seconds: the operating point the gains are set for."""
+    t = np.linspace(0.0, duration_s, 4001)
+    return float(np.mean(reference(t)))
+
+
+class _Base:
+    name = ""
+
+    def __init__(self, models: BenchModels, reference, motor_rpm: float):
+        self.models = models
+        self.dt = models.dt
+        self.ref = RefTable(reference, self.dt)
+        self.i_max = models.current_limit_A
+        self.motor_rpm = float(motor_rpm)
+        self.t_op = operating_torque(reference)
+        self.k_op = max(models.gain_at(self.t_op), 1e-6)  # identified dT/di there, N m/A
+        self.i_op = models.torque_of_current.inverse(self.t_op)
+
+    def reset(self):
+        self.ref.values.clear()
+
+
+class SensorPID(_Base):
+    """Paper A configuration 2: i = PID(T_ref - T_sensor), gains normalized by identified data.
+
+    Kp = kp_n / K^, Ki = ki_n / (K^ tau^), Kd = kd_n tau^ / K^ (A per N m): K^ the sweep's slope dT/di
+    at the reference's mean, tau^ the first-order lag of a current step seen on the torque sensor
+    (IMC-style scaling). kp_n = 1.5, ki_n = 3.0 were tuned on the dasa-hall bench over square, sine
+    and multi-sine references, scored on the torque sensor (paper A: the PIDs "were optimised").
+    """
+
+    name = "sensor-pid"
+
+    def __init__(self, models, reference, motor_rpm, *, kp_n=1.5, ki_n=3.0, kd_n=0.0, tf_s=0.002):
+        super().__init__(models, reference, motor_rpm)
+        tau = max(models.torque_lag_s, self.dt)
+        ki_n, kd_n = ki_n / tau, kd_n * tau
+        k = self.k_op
+        self.pid = PID(kp_n / k, ki_n / k, kd_n / k, self.dt, tf=tf_s, u_min=0.0, u_max=self.i_max)
+
+    def reset(self):
+        super().reset()
+        self.pid.reset(integral=0.0)
+
+    def feedback(self, meas) -> float:
+        return meas[M_TORQUE]
+
+    def step(self, t, meas):
+        i = self.pid.step(self.ref(t), self.feedback(meas))
+        return i, 0.0, self.motor_rpm
+
+
+class HallPID(SensorPID):
+    """Paper A configuration 1: the same PID on T^ = ARX(k (V_hall - V0)) (paper A eq. 3-6)."""
+
+    name = "hall-pid"
+
+    def __init__(self, models, reference, motor_rpm, **gains):
+        if models.arx is None or models.static_hall is None:
+            raise InputError("hall-pid", models.has_hall, "bench models with a Hall sensor and an identified ARX")
+        super().__init__(models, reference, motor_rpm, **gains)
+        self.est = ArxEstimator(models.arx, models.static_hall)
+
+    def reset(self):
+        super().reset()
+        self.est.reset(y0=self.models.static_hall(self.models.hall_v0_V))
+
+    def feedback(self, meas) -> float:
+        return self.est.from_hall(meas[M_HALL0])
+
+
+class ModelReferenceFF(_Base):
+    """Paper B Fig. 5: e = T_ref - T_model; i = PID(e); T_model advanced by the current-driven model.
+
+    Kp = 0.005 A/(N m), Ki = 0.5 A/(N m s), Kd = 0, 1 ms (paper B section 4). The clutch never
+    feeds back: the loop is closed on the model only (open-loop torque control).
+    """
+
+    name = "model-reference-ff"
+
+    def __init__(self, models, reference, motor_rpm, *, kp=0.005, ki=0.5, kd=0.0, tau_model_s=None):
+        super().__init__(models, reference, motor_rpm)
+        tau = models.coil_tau_s if tau_model_s is None else tau_model_s
+        self.model = CurrentModelEstimator(models.torque_of_current, tau, self.dt)
+        self.pid = PID(kp, ki, kd, self.dt, u_min=0.0, u_max=self.i_max)
+        self.t_model = 0.0
+
+    def reset(self):
+        super().reset()
+        self.pid.reset()
+        self.model.reset(0.0)
+        self.t_model = self.model.torque()
+
+    def step(self, t, meas):
+        i = self.pid.step(self.ref(t), self.t_model)
+        self.t_model = self.model.step(i)
+        return i, 0.0, self.motor_rpm
+
+
+class MractController(_Base):
+    """mract's controller: field-domain feedforward through inverse maps and inverse lag, Hall PI.
+
+    1. V_ref = T_hall^-1(T_ref): the Hall reading that gives the wanted torque (identified map).
+    2. Inverse eddy lag (lead): V_s = V_ref + tau_e dV_ref/dt, derivative filtered by tau_d
+       (the inverse of B' = (B_s(i) - B)/tau_e with tau_e identified from a current step on the Hall).
+    3. Inverse hysteresis: i_ff = V_hall(i)^-1(V_s) on the identified ascending or descending branch,
+       chosen by the sign of dV_s/dt (a play-type inverse of the current -> field loop).
+    4. Feedback on the Hall field: i = i_ff + PI(V_ref - V_meas), crossover w_c, so the loop closes
+       around the lag: Kp = w_c tau_e / (dV/di), Ki = Kp / T_i.
+    5. Output limited to the amplifier's rated current (both signs: a short negative current
+       pulls the field down faster), never beyond it.
+    """
+
+    name = "mract"
+
+    def __init__(self, models, reference, motor_rpm, *, crossover_hz=60.0, ti_s=0.01, tau_d_s=0.002,
+                 hysteresis_inverse=True):
+        if not models.has_hall:
+            raise InputError("mract controller", models.has_hall, "bench models with a Hall sensor")
+        super().__init__(models, reference, motor_rpm)
+        self.tau_e = models.hall_lag_s
+        self.tau_d = tau_d_s
+        self.hyst = hysteresis_inverse
+        v_op = models.hall_of_current_up(self.i_op)
+        g_iv = max(models.hall_of_current_up.slope(self.i_op), 1e-9)  # V per A at the operating point
+        kp = 2.0 * math.pi * crossover_hz * self.tau_e / g_iv
+        self.pid = PID(kp, kp / ti_s, 0.0, self.dt, u_min=-self.i_max, u_max=self.i_max)
+        self._v_op = v_op
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self.pid.reset()
+        self.v_prev = None
+        self.dv = 0.0
+        self.rising = True
+
+    def step(self, t, meas):
+        m = self.models
+        v_ref = m.torque_of_hall.inverse(self.ref(t))
+        if self.v_prev is None:
+            self.v_prev = v_ref
+        a = self.tau_d / (self.tau_d + self.dt)
+        self.dv = a * self.dv + (1.0 - a) * (v_ref - self.v_prev) / self.dt
+        self.v_prev = v_ref
+        v_s = v_ref + self.tau_e * self.dv
+        if self.hyst:
+            if self.dv > 1e-6:
+                self.rising = True
+            elif self.dv < -1e-6:
+                self.rising = False
+            branch = m.hall_of_current_up if self.rising else m.hall_of_current_down
+        else:
+            branch = m.hall_of_current_up
+        i_ff = branch.inverse(v_s)
+        i_ff = min(max(i_ff, -self.i_max), self.i_max)
+        i = self.pid.step(v_ref, meas[M_HALL0], u_ff=i_ff)
+        return i, 0.0, self.motor_rpm
+
+
+CONTROLLERS: dict[str, type] = {
+    "sensor-pid": SensorPID,
+    "hall-pid": HallPID,
+    "model-reference-ff": ModelReferenceFF,
+    "mract": MractController,
+}
+PAPER_CONTROLLERS = ("sensor-pid", "hall-pid", "model-reference-ff")
+
+
+def make_controller(name: str, models: BenchModels, reference, motor_rpm: float, **options):
+    """Build the controller registered as `name` for a reference r(t) (vectorized callable)."""
+    if name not in CONTROLLERS:
+        raise InputError("controller", name, "one of " + ", ".join(CONTROLLERS))
+    return CONTROLLERS[name](models, reference, motor_rpm, **options)
+
+
+# --------------------------------------------------------------------------------------------------
+# running a controller on the bench and scoring it the way the papers do
+
+
+def run_tracking(act, models: BenchModels, name: str, reference, duration_s: float, *, skip_s: float = 0.5,
+                 seed: int | None = None, log_every: int | None = None, **options):
+    """Simulate controller `name` tracking `reference`; returns (SimResult, metrics).
+
+    Metrics (after `skip_s`): rmse_Nm against the torque sensor (as the papers compute it) and
+    rmse_true_Nm against the plant's transmitted torque; max_current_A / current_limit_A and
+    max_coil_voltage_V / coil_voltage_limit_V over the whole run.
+    """
+    from mract.sim.loop import simulate
+
+    ctrl = make_controller(name, models, reference, act.motor.speed_rpm, **options)
+    res = simulate(act, duration_s, controller=ctrl, seed=seed, log_every=log_every)
+    return res, tracking_metrics(act, res, reference, skip_s)
+
+
+def tracking_metrics(act, res, reference, skip_s: float = 0.5) -> dict:
+    t = res.t_tick
+    r = np.asarray(reference(t), dtype=float)
+    s = t >= skip_s
+    e = res.meas[s, M_TORQUE] - r[s]
+    # the plant's true torque, sampled at the ticks (log rows are per tick unless log_every says otherwise)
+    m = max(1, round(res.dt_ctrl / res.dt))
+    idx = np.minimum(np.arange(t.size) * m // res.log_every, len(res.log["t_s"]) - 1)
+    e_true = res.log["t_total_Nm"][idx][s] - r[s]
+    return {
+        "rmse_Nm": float(np.sqrt(np.mean(e ** 2))),
+        "rmse_true_Nm": float(np.sqrt(np.mean(e_true ** 2))),
+        "max_current_A": float(np.max(np.abs(res.log["c0_i_A"]))),
+        "current_limit_A": float(act.coil.current_limit_A),
+        "max_coil_voltage_V": float(np.max(np.abs(res.log["c0_v_coil_V"]))),
+        "coil_voltage_limit_V": float(act.coil.supply_voltage_V),
+    }
+
+
+def sine_response(t, y, freq_hz: float):
+    """Amplitude and phase (rad) of the freq_hz component of y(t), by least squares with an offset."""
+    w = 2.0 * math.pi * freq_hz
+    x = np.c_[np.sin(w * t), np.cos(w * t), np.ones_like(t)]
+    (a, b, _), *_ = np.linalg.lstsq(x, y, rcond=None)
+    return float(math.hypot(a, b)), float(math.atan2(b, a))
+
+
+def limits_summary(per_controller: dict) -> dict:
+    """Flat limit keys {metric: {controller: value}} from per-controller metric dicts."""
+    keys = ("max_current_A", "current_limit_A", "max_coil_voltage_V", "coil_voltage_limit_V")
+    return {k: {c: max(m[k] for m in ms) if isinstance(ms, list) else ms[k] for c, ms in per_controller.items()}
+            for k in keys}
+
+
+# --------------------------------------------------------------------------------------------------
+# (e) antagonistic allocation and (f) the safety layer around any of the controllers above
+
+
+class AntagonisticAllocator:
+    """(e) A signed torque command -> the two clutch currents (`allocation.allocate_antagonistic`).
+
+    torque_per_a: the identified small-signal dT/di; bias_a keeps both fluids magnetized (so the
+    remanence works for a sign flip); inside deadband_nm both hold the bias and their torques cancel.
+    """
+
+    def __init__(self, torque_per_a: float, bias_a: float = 0.02, deadband_nm: float = 0.0, i_max_a: float = 1.0):
+        if not torque_per_a > 0:
+            raise InputError("allocation.torque_per_a", torque_per_a, "> 0 N m/A")
+        if not 0 <= bias_a < i_max_a:
+            raise InputError("allocation.bias_a", bias_a, f">= 0 and < i_max_a = {i_max_a:g}")
+        self.k, self.bias, self.deadband, self.i_max = float(torque_per_a), float(bias_a), float(deadband_nm), float(i_max_a)
+
+    def __call__(self, torque_nm: float) -> tuple[float, float]:
+        from mract.control.allocation import allocate_antagonistic
+
+        return allocate_antagonistic(float(torque_nm), self.k, self.bias, self.deadband, self.i_max)
+
+
+class SafetyLayer:
+    """(f) Wraps a controller: motor speed capped by paper C eq. 15 (kinetic-energy limit), each
+    clutch current clipped by the thermal current limit, whose coil-temperature model it advances."""
+
+    def __init__(self, inner, *, max_motor_rpm: float | None = None, thermal=None, dt: float):
+        self.inner = inner
+        self.max_rpm = math.inf if max_motor_rpm is None else float(max_motor_rpm)
+        self.thermal = thermal  # a ThermalCurrentLimit (one model per clutch: a list of two) or None
+        self.dt = float(dt)
+
+    def reset(self):
+        if hasattr(self.inner, "reset"):
+            self.inner.reset()
+        for th in self._thermals():
+            th.reset()
+
+    def _thermals(self):
+        if self.thermal is None:
+            return []
+        return list(self.thermal) if isinstance(self.thermal, (list, tuple)) else [self.thermal]
+
+    def step(self, t, meas):
+        i0, i1, rpm = self.inner.step(t, meas)
+        rpm = max(-self.max_rpm, min(self.max_rpm, rpm))
+        ths = self._thermals()
+        if ths:
+            i0 = ths[0].limit(i0)
+            ths[0].step(i0, self.dt)
+            if len(ths) > 1:
+                i1 = ths[1].limit(i1)
+                ths[1].step(i1, self.dt)
+        return i0, i1, rpm

@@ -1,0 +1,86 @@
+"""`hall-tracking`: paper A Fig. 7, torque control on the Hall estimate vs on the load cell.
+
+References (torque, on `dasa-hall`, 500 Hz): a square, 1 Hz and 5 Hz sines and a 2-5 Hz multi-sine,
+tracked by (a) `sensor-pid` (paper A configuration 2, load cell in the loop), (b) `hall-pid`
+(configuration 1: PID on the static Bingham + ARX estimate from the Hall field) and (d) `mract`.
+RMSEs against the load cell (as paper A) and, under `rmse_true_Nm`, against the true torque.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mract import config
+from mract.control.estimators import identify_bench
+from mract.control.torque import limits_summary, run_tracking
+from mract.experiments.registry import register, write_metrics
+from mract.report import figures
+from mract.sysid.signals import parse_reference
+
+# chosen: paper A does not state amplitudes; 3..7 N m on the 10 N m clutch
+REFERENCES = {
+    "square": "square:amp=2,offset=5,freq=0.5",
+    "sine-1hz": "sine:amp=2,offset=5,freq=1",
+    "sine-5hz": "sine:amp=2,offset=5,freq=5",
+    "multisine": "multisine:amp=2,offset=5,seed=3",
+}
+CONTROLLERS = ("sensor-pid", "hall-pid", "mract")
+DURATION_S, SKIP_S = 4.0, 0.5
+
+
+@register("hall-tracking", default_config="dasa-hall", paper="A",
+          summary="Fig. 7: square, 1 Hz, 5 Hz and multi-sine torque tracking, Hall vs load-cell feedback",
+          reference={"rmse_Nm": "config 1 (Hall) close to config 2 (load cell); no RMSE published"})
+def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S,
+        references: dict | None = None) -> dict:
+    act = config.load(config_ref or "dasa-hall")
+    models = identify_bench(act)
+    refs = references or REFERENCES
+    rmse: dict = {k: {} for k in refs}
+    rmse_true: dict = {k: {} for k in refs}
+    per_ctrl: dict = {c: [] for c in CONTROLLERS}
+    traces = {}
+    for key, text in refs.items():
+        ref = parse_reference(text)
+        for c in CONTROLLERS:
+            res, m = run_tracking(act, models, c, ref, duration_s, skip_s=SKIP_S)
+            rmse[key][c] = m["rmse_Nm"]
+            rmse_true[key][c] = m["rmse_true_Nm"]
+            per_ctrl[c].append(m)
+            traces[(key, c)] = (res.t_tick, ref(res.t_tick), res.meas[:, 3].copy(), res.i_cmd[:, 0].copy())
+    ratio = {k: rmse[k]["hall-pid"] / rmse[k]["sensor-pid"] for k in refs}
+    metrics = {"references": dict(refs), "rmse_Nm": rmse, "rmse_true_Nm": rmse_true,
+               "hall_over_sensor_rmse": ratio, "hall_within_1p2_of_sensor": bool(max(ratio.values()) <= 1.2),
+               **limits_summary(per_ctrl),
+               "arx": models.arx.to_dict(), "duration_s": duration_s, "skip_s": SKIP_S}
+    _save(traces, out / "hall_tracking.parquet")
+    _plot(traces, refs, rmse, out / "hall_tracking.png")
+    return write_metrics(out, metrics)
+
+
+def _save(traces, path):
+    import pandas as pd
+
+    rows = []
+    for (key, c), (t, r, y, i) in traces.items():
+        rows.append(pd.DataFrame({"reference": key, "controller": c, "t_s": t, "ref_Nm": r, "torque_meas_Nm": y,
+                                  "i_cmd_A": i}))
+    pd.concat(rows).to_parquet(path, index=False)
+
+
+def _plot(traces, refs, rmse, path):
+    fig, axes = figures.subplots(len(refs), 1, size=(9.0, 2.4 * len(refs)))
+    for ax, key in zip(axes[:, 0], refs):
+        t, r, _, _ = traces[(key, CONTROLLERS[0])]
+        w = t <= min(t[-1], 2.5)
+        ax.plot(t[w], r[w], "k", lw=1.0, label="desired")
+        for c in CONTROLLERS:
+            y = traces[(key, c)][2]
+            ax.plot(t[w], y[w], lw=0.7, label=f"{c} (RMSE {rmse[key][c]:.3f})")
+        ax.set_title(key)
+        ax.set_ylabel("torque [N m]")
+        ax.legend(loc="upper right", ncol=2)
+    axes[-1, 0].set_xlabel("time [s]")
+    figures.save(fig, path)
