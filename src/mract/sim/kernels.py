@@ -28,7 +28,7 @@ from mract.sim.layout import (
     CS_B, CS_GAP, CS_I, CS_IEFF, CS_INTEG, CS_MODE, CS_TAU, CS_TM, CS_TORQUE, CS_VCOIL, CS_XPREV, CS_Z,
     FLUID_LINEAR, GP_BACKLASH, GP_BETA, GP_DT, GP_ENC_RES, GP_GRAV, GP_J, GP_KD, GP_MODE, GP_NCLUTCH,
     GP_STEPS_PER_TICK, GP_TSENS_DECAY, GS_Q, GS_QD, GS_QIN, GS_T, GS_TSENS, HYST_BOUC_WEN, HYST_PREISACH,
-    LOG_CLUTCH, LOG_GLOBAL, M_HALL0, M_I0, M_Q, M_QD_TRUE, M_TORQUE, MODE_FREE, MODE_LOCKED, N_HALL0,
+    LOG_CLUTCH, LOG_GLOBAL, M_HALL0, M_I0, M_Q, M_QD_TRUE, M_TORQUE, MODE_FREE, MODE_LOCKED, MODE_PRESCRIBED, N_HALL0,
     N_TORQUE,
 )
 
@@ -83,7 +83,11 @@ def field_chain_step(cp, cs, k, i_cmd, dt, p_ups, p_downs, p_w, p_state):
     cs[k, CS_XPREV] = i_new
     cs[k, CS_IEFF] = i_eff
 
-    b_static = cp[k, CP_BSAT] * math.tanh(cp[k, CP_GAIN_OVER_BSAT] * i_eff)
+    # tanh(x) = 1 - 2 / (1 + exp(2x)): one exp is cheaper than libm's tanh in the hot loop
+    x2 = 2.0 * cp[k, CP_GAIN_OVER_BSAT] * i_eff
+    if x2 > 700.0:
+        x2 = 700.0
+    b_static = cp[k, CP_BSAT] * (1.0 - 2.0 / (1.0 + math.exp(x2)))
     cs[k, CS_B] = b_static + (cs[k, CS_B] - b_static) * cp[k, CP_DECAY_EDDY]
     tau_target = _yield_stress(cs[k, CS_B], cp[k, CP_FLUID], cp[k, CP_LIN_C])
     cs[k, CS_TAU] = tau_target + (cs[k, CS_TAU] - tau_target) * cp[k, CP_DECAY_FLUID]
@@ -176,19 +180,31 @@ def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
                     cs[k, CS_MODE] = sgn
                     released = k
             continue
-        # earliest crossing of a slipping clutch's input speed
+        # where the speed ends if nothing happens; only a clutch whose input speed lies between the
+        # two speeds can be reached within the step, and only then is the exact time solved for
+        if d > 0.0:
+            v_inf = f / d
+            e = math.exp(-d * remaining / j)
+            v_end = v_inf + (v - v_inf) * e
+        else:
+            v_end = v + f / j * remaining
         t_hit = remaining + 1.0
         k_hit = -1
         for k in range(n_clutch):
             if k == released:
                 continue
             vin = gs[GS_QIN] * cp[k, CP_DIR]
-            tk = _crossing_time(v, f, d, j, vin, remaining)
-            if tk > 0.0 and tk < t_hit:
-                t_hit = tk
-                k_hit = k
+            if (v - vin) * (v_end - vin) <= 0.0:
+                tk = _crossing_time(v, f, d, j, vin, remaining)
+                if tk > 0.0 and tk < t_hit:
+                    t_hit = tk
+                    k_hit = k
         if k_hit < 0:
-            q, v = _advance_linear(q, v, f, d, j, remaining)
+            if d > 0.0:
+                q += v_inf * remaining + (v - v_inf) * (j / d) * (1.0 - e)
+            else:
+                q += v * remaining + 0.5 * f / j * remaining * remaining
+            v = v_end
             remaining = 0.0
             break
         q, v = _advance_linear(q, v, f, d, j, t_hit)
@@ -328,6 +344,7 @@ def run_ticks(gp, gs, cp, cs, p_ups, p_downs, p_w, p_state0, p_state1,
     """
     m = int(gp[GP_STEPS_PER_TICK])
     n_clutch = int(gp[GP_NCLUTCH])
+    imposed = 1 if gp[GP_MODE] == MODE_PRESCRIBED else 0  # q_imp/v_imp are length 1 otherwise
     for tick in range(tick0, tick0 + n_ticks):
         if ctrl_kind != 2:  # kind 2: the caller already measured (Python controller path)
             measure(gp, gs, cp, cs, noise[tick], meas[tick])
@@ -338,7 +355,7 @@ def run_ticks(gp, gs, cp, cs, p_ups, p_downs, p_w, p_state0, p_state1,
         w = motor_cmd[tick]
         for sub in range(m):
             step = tick * m + sub
-            total = plant_step(gp, gs, cp, cs, c0, c1, w, t_ext[step], q_imp[step], v_imp[step],
+            total = plant_step(gp, gs, cp, cs, c0, c1, w, t_ext[step], q_imp[step * imposed], v_imp[step * imposed],
                                p_ups, p_downs, p_w, p_state0, p_state1)
             if step % log_every == 0:
                 _log_row(gs, cs, n_clutch, c0, c1, t_ext[step], total, log[step // log_every])

@@ -126,8 +126,11 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
         if motion is None:
             raise InputError("motion", None, "an imposed motion f(t) -> (q, qd) for mechanics.mode = 'prescribed'")
         q_imp, v_imp = (np.asarray(a, dtype=float) for a in motion(t_plant))
+        for name, arr in (("motion q", q_imp), ("motion qd", v_imp)):
+            if arr.shape != (n_steps,) or not np.all(np.isfinite(arr)):
+                raise InputError(name, f"shape {arr.shape}", f"{n_steps} finite samples, one per plant step")
     else:
-        q_imp = v_imp = np.zeros(n_steps)
+        q_imp = v_imp = np.zeros(1)  # unused: the kernel reads them only for imposed motion
 
     rng = np.random.default_rng(act.sim.seed if seed is None else seed)
     noise = np.zeros((n_ticks, L.N_NOISE))
