@@ -155,7 +155,7 @@ class MagnetostaticModel:
     def _fields(self, psi):
         field = self.basis.interpolate(psi)
         gx, gz = field.grad
-        r = self.basis.global_coordinates().value[0]
+        r = np.asarray(self.basis.global_coordinates())[0]
         s = (gx**2 + gz**2) / r**2
         nu, dnu = self._nu(s)
         return field, nu, dnu
@@ -215,7 +215,7 @@ class MagnetostaticModel:
         core_flux = 2 * math.pi * abs(self._psi_at(psi, g.r_c, 0.0) - self._psi_at(psi, g.r_ho, 0.0))
         # flux linkage: each turn links 2 pi psi at its position; turns spread uniformly over the coil section
         coil_elems = self.fm.material == COIL
-        field = self.basis.interpolate(psi).value
+        field = np.asarray(self.basis.interpolate(psi))
         wdx = self.basis.dx  # quadrature weights times Jacobians, (nelems, nqp)
         integral = np.sum((2 * math.pi * field * wdx)[coil_elems])
         linkage = 2.0 * g.turns / self.fm.coil_area_m2 * integral  # x2: the mirrored half

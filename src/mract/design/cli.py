@@ -1,0 +1,113 @@
+"""`mract design`, `mract sweep` and `mract fea-check`: the design tool's commands."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from mract.errors import InputError
+
+VARIANT_S = 5.0  # chosen: typical run time of one experiment variant, for picking the default executor
+SCHEDULER_HELP = ("where evaluations run: tcp://HOST:PORT (an existing Dask cluster), 'local' (a Dask "
+                  "LocalCluster here) or 'in-process'; default: in-process for small runs, LocalCluster for large")
+
+
+def design_command(
+    spec: str = typer.Argument(..., help="design spec TOML or a name in configs/ (e.g. mra-150-spec)"),
+    out: Path = typer.Option(Path("out/design"), "--out", help="output directory"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+    seed: Optional[int] = typer.Option(None, "--seed", help="GA seed (default: the spec's optimizer.seed)"),
+    pareto: bool = typer.Option(True, "--pareto/--no-pareto", help="also run the torque/mass/L-R GA for the Pareto plot"),
+    fea_check: bool = typer.Option(True, "--fea/--no-fea", help="compare the circuit with the FEA at the optimum"),
+):
+    """Optimize a clutch (paper B's GA); writes actuator.toml, metrics.json, figures and report.md into OUT."""
+    from mract.design import report, spec as spec_mod
+    from mract.design.distributed import LUMPED_EVAL_S, executor_for
+    from mract.report.console import print_metrics
+
+    s = spec_mod.load(spec)
+    if seed is not None:
+        if seed < 0:
+            raise InputError("--seed", seed, "an integer >= 0")
+        s = s.replace(**{"optimizer.seed": seed})
+    evaluations = s.optimizer.population * s.optimizer.generations * (2 if pareto else 1)
+    with executor_for(scheduler, work_s=evaluations * LUMPED_EVAL_S) as ex:
+        metrics = report.run_design(s, out, ex, pareto=pareto, check_fea=fea_check)
+    print_metrics(f"design {s.name}", metrics)
+    typer.echo(json.dumps({"out": str(out), "config": str(out / "actuator.toml")}))
+
+
+def sweep_command(
+    experiment: str = typer.Argument(..., help="registered experiment name"),
+    config: Optional[str] = typer.Option(None, "--config", help="actuator config or design spec the variants start from "
+                                         "(default: the experiment's)"),
+    param: List[str] = typer.Option(..., "--param", help="section.key=v1,v2,... | section.key=lo:hi:n | "
+                                    "section.key~normal(mean,sd) | section.key~uniform(lo,hi); repeat for a grid"),
+    metric: List[str] = typer.Option(..., "--metric", help="metric key(s) of the experiment to collect"),
+    out: Path = typer.Option(Path("out/sweep"), "--out", help="output directory"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+    samples: int = typer.Option(0, "--samples", help="Monte Carlo samples (needed with '~' parameters)"),
+    seed: int = typer.Option(0, "--seed", help="Monte Carlo seed"),
+):
+    """Run an experiment over config variants; writes sweep.csv, sweep.json and sweep.png into OUT."""
+    from mract.design import sweep
+    from mract.design.distributed import executor_for
+
+    params = [sweep.parse_param(p) for p in param]
+    plan = sweep.plan(params, samples=samples, seed=seed)
+    # each variant is a whole experiment run: count a few seconds apiece
+    with executor_for(scheduler, work_s=len(plan) * VARIANT_S) as ex:
+        table = sweep.run_sweep(experiment, config, plan, list(metric), out, ex)
+    typer.echo(json.dumps({"out": str(out), "variants": len(table)}))
+
+
+def fea_check_command(
+    spec: str = typer.Argument(..., help="design spec TOML or a name in configs/"),
+    design: Optional[Path] = typer.Option(None, "--design", help="actuator.toml written by `mract design` (its [design] table)"),
+    r_i_mm: Optional[float] = typer.Option(None, "--r-i-mm", help="inner radius r_i in mm"),
+    r_c_mm: Optional[float] = typer.Option(None, "--r-c-mm", help="core radius r_c in mm"),
+    turns: Optional[int] = typer.Option(None, "--turns", help="coil turns n"),
+    current: Optional[float] = typer.Option(None, "--current", help="design current in A"),
+    out: Path = typer.Option(Path("out/fea-check"), "--out", help="output directory"),
+):
+    """Compare the magnetic circuit's gap field with an axisymmetric nonlinear FEA over the current range."""
+    from mract import config as cfg
+    from mract.design import geometry as geo
+    from mract.design import problem, report, spec as spec_mod
+    from mract.experiments.registry import write_metrics
+    from mract.report.console import print_metrics
+
+    s = spec_mod.load(spec)
+    if design is not None:
+        table = cfg.load(design).extra.get("design")
+        if not isinstance(table, dict):
+            raise InputError("--design", str(design), "an actuator config with a [design] table (from `mract design`)")
+        r_i_mm = r_i_mm if r_i_mm is not None else 1e3 * table["r_i_m"]
+        r_c_mm = r_c_mm if r_c_mm is not None else 1e3 * table["r_c_m"]
+        turns = turns if turns is not None else int(table["turns"])
+        current = current if current is not None else float(table["current_A"])
+    for name, value in (("--r-i-mm", r_i_mm), ("--r-c-mm", r_c_mm), ("--turns", turns)):
+        if value is None:
+            raise InputError(name, None, "a value (or --design FILE)")
+    current = current if current is not None else s.variables.current_max_A
+    if current <= 0:
+        raise InputError("--current", current, "> 0 A")
+    g = geo.validate(geo.build(s.geometry, r_i_mm / 1e3, r_c_mm / 1e3, int(turns)))
+    ev = problem.evaluate(s, g.r_i, g.r_c, g.turns, current)
+    cmp, model = report.fea_comparison(s, ev)
+    out.mkdir(parents=True, exist_ok=True)
+    report.plot_fea(cmp, model, out / "fea_check.png")
+    metrics = {"fea_max_rel_error": cmp["max_rel_error_to_knee"], "fea_max_rel_error_all": cmp["max_rel_error_all"],
+               "fea_knee_current_A": cmp["knee_A"], "mesh_nodes": cmp["mesh_nodes"]}
+    write_metrics(out, metrics)
+    (out / "fea_check.json").write_text(json.dumps({k: v for k, v in cmp.items() if k != "psi_design"}, indent=1) + "\n")
+    print_metrics("fea-check", metrics)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("design")(design_command)
+    app.command("sweep")(sweep_command)
+    app.command("fea-check")(fea_check_command)
