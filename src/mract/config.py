@@ -61,6 +61,9 @@ class Field:
     gain_T_per_A: float = _spec(0.5, lo=0.0, lo_open=True)
     saturation_T: float = _spec(1.4, lo=0.0, lo_open=True, hi=3.0)
     eddy_time_constant_s: float = _spec(0.0, lo=0.0, hi=1.0)
+    # magnetic after-effect: a fraction of the field follows the static map only over seconds
+    creep_fraction: float = _spec(0.0, lo=0.0, hi=0.5)
+    creep_time_constant_s: float = _spec(0.0, lo=0.0, hi=1000.0)
     hysteresis: str = _spec("none", choices=("none", "bouc-wen", "preisach"))
     # Bouc-Wen on the coil current (units of A): dz = A dx - beta |dx| |z|^(n-1) z - gamma dx |z|^n
     hysteresis_alpha: float = _spec(0.9, lo=0.0, hi=1.0)

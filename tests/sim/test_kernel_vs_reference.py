@@ -57,6 +57,12 @@ def test_locked_bench_field_chain(mra, hysteresis):
     assert_same(*run_both(act, 0.4, currents, 300.0))
 
 
+def test_locked_bench_with_field_creep(mra):
+    act = mra.replace(**{"field.creep_fraction": 0.1, "field.creep_time_constant_s": 0.2})
+    currents = lambda t: np.column_stack([1.0 + 0.9 * (t > 0.1), np.zeros_like(t)])
+    assert_same(*run_both(act, 0.5, currents, 300.0))
+
+
 def test_imposed_motion_with_backlash(joint):
     act = joint.replace(**{"clutch.count": 1, "mechanics.mode": "prescribed", "mechanics.backlash_rad": 0.004})
     w = 2.0

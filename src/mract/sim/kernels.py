@@ -22,10 +22,10 @@ from mract.control.allocation import allocate_antagonistic
 from mract.physics.fluid import MRF132DG_B_MAX_T
 from mract.physics.hysteresis import bouc_wen_step, preisach_step
 from mract.sim.layout import (
-    CP_ALPHA, CP_AMP_KI, CP_AMP_KP, CP_BSAT, CP_BW_A, CP_BW_BETA, CP_BW_GAMMA, CP_BW_N, CP_DIR,
+    CP_ALPHA, CP_AMP_KI, CP_CREEP_FRAC, CP_DECAY_CREEP, CP_AMP_KP, CP_BSAT, CP_BW_A, CP_BW_BETA, CP_BW_GAMMA, CP_BW_N, CP_DIR,
     CP_DRAG, CP_FLUID, CP_GAIN, CP_HALL_BITS, CP_HALL_GAIN, CP_HALL_OFFSET, CP_HALL_RANGE, CP_HYST,
     CP_ILIM, CP_KB, CP_KYIELD, CP_L, CP_LIN_C, CP_P_SPAN, CP_R, CP_DECAY_COIL, CP_DECAY_EDDY, CP_DECAY_FLUID, CP_GAIN_OVER_BSAT, CP_INV_R, CP_VMAX,
-    CS_B, CS_GAP, CS_I, CS_IEFF, CS_INTEG, CS_MODE, CS_TAU, CS_TM, CS_TORQUE, CS_VCOIL, CS_XPREV, CS_Z,
+    CS_B, CS_B_FAST, CS_B_SLOW, CS_GAP, CS_I, CS_IEFF, CS_INTEG, CS_MODE, CS_TAU, CS_TM, CS_TORQUE, CS_VCOIL, CS_XPREV, CS_Z,
     FLUID_LINEAR, GP_BACKLASH, GP_BETA, GP_DT, GP_ENC_RES, GP_GRAV, GP_J, GP_KD, GP_MODE, GP_NCLUTCH,
     GP_STEPS_PER_TICK, GP_TSENS_DECAY, GS_Q, GS_QD, GS_QIN, GS_T, GS_TSENS, HYST_BOUC_WEN, HYST_PREISACH,
     LOG_CLUTCH, LOG_GLOBAL, M_HALL0, M_I0, M_Q, M_QD_TRUE, M_TORQUE, MODE_FREE, MODE_LOCKED, MODE_PRESCRIBED, N_HALL0,
@@ -88,7 +88,14 @@ def field_chain_step(cp, cs, k, i_cmd, dt, p_ups, p_downs, p_w, p_state):
     if x2 > 700.0:
         x2 = 700.0
     b_static = cp[k, CP_BSAT] * (1.0 - 2.0 / (1.0 + math.exp(x2)))
-    cs[k, CS_B] = b_static + (cs[k, CS_B] - b_static) * cp[k, CP_DECAY_EDDY]
+    # eddy-current lag, and a slow after-effect part (magnetic viscosity) when creep_fraction > 0
+    cs[k, CS_B_FAST] = b_static + (cs[k, CS_B_FAST] - b_static) * cp[k, CP_DECAY_EDDY]
+    frac = cp[k, CP_CREEP_FRAC]
+    if frac > 0.0:
+        cs[k, CS_B_SLOW] = b_static + (cs[k, CS_B_SLOW] - b_static) * cp[k, CP_DECAY_CREEP]
+        cs[k, CS_B] = (1.0 - frac) * cs[k, CS_B_FAST] + frac * cs[k, CS_B_SLOW]
+    else:
+        cs[k, CS_B] = cs[k, CS_B_FAST]
     tau_target = _yield_stress(cs[k, CS_B], cp[k, CP_FLUID], cp[k, CP_LIN_C])
     cs[k, CS_TAU] = tau_target + (cs[k, CS_TAU] - tau_target) * cp[k, CP_DECAY_FLUID]
     cs[k, CS_TM] = cp[k, CP_KYIELD] * cs[k, CS_TAU] + cp[k, CP_DRAG]

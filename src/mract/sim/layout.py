@@ -12,14 +12,16 @@ CP_HALL_GAIN, CP_HALL_OFFSET, CP_HALL_BITS, CP_HALL_RANGE = 23, 24, 25, 26
 # per-step decay factors exp(-dt/tau) of the exact first-order updates, precomputed for speed
 CP_DECAY_COIL, CP_DECAY_EDDY, CP_DECAY_FLUID = 27, 28, 29
 CP_GAIN_OVER_BSAT, CP_INV_R = 30, 31  # precomputed to keep divisions out of the hot loop
-N_CP = 32
+CP_CREEP_FRAC, CP_DECAY_CREEP = 32, 33
+N_CP = 34
 
 HYST_NONE, HYST_BOUC_WEN, HYST_PREISACH = 0, 1, 2
 FLUID_MRF132DG, FLUID_LINEAR = 0, 1
 
 # per-clutch state: cs[k, CS_*]
 CS_I, CS_INTEG, CS_Z, CS_XPREV, CS_B, CS_TAU, CS_MODE, CS_VCOIL, CS_TM, CS_TORQUE, CS_GAP, CS_IEFF = range(12)
-N_CS = 12
+CS_B_FAST, CS_B_SLOW = 12, 13  # the eddy-lagged and the slowly creeping parts of the field
+N_CS = 14
 
 # global parameters: gp[GP_*]
 GP_MODE, GP_J, GP_KD, GP_GRAV, GP_BACKLASH, GP_BETA, GP_DT, GP_NCLUTCH = 0, 1, 2, 3, 4, 5, 6, 7

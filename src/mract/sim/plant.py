@@ -120,6 +120,8 @@ def build(act: Actuator) -> PlantArrays:
     row[L.CP_INV_R] = 1.0 / coil.resistance_ohm
     row[L.CP_DECAY_COIL] = _decay(coil.inductance_H / coil.resistance_ohm, dt)
     row[L.CP_DECAY_EDDY] = _decay(fld.eddy_time_constant_s, dt)
+    row[L.CP_CREEP_FRAC] = fld.creep_fraction if fld.creep_time_constant_s > 0 else 0.0
+    row[L.CP_DECAY_CREEP] = _decay(fld.creep_time_constant_s, dt)
     row[L.CP_DECAY_FLUID] = _decay(fl.response_time_s, dt)
     cp = np.vstack([row, row])
     cp[0, L.CP_DIR] = 1.0

@@ -31,6 +31,8 @@ class ClutchChannel:
     z: float = 0.0
     i_prev: float = 0.0
     b: float = 0.0
+    b_fast: float = 0.0
+    b_slow: float = 0.0
     tau: float = 0.0
     t_m: float = 0.0
     mode: int = 0
@@ -66,7 +68,13 @@ class ClutchChannel:
             i_eff = self.i
         self.i_prev = self.i
         b_static = f.saturation_T * math.tanh(f.gain_T_per_A * i_eff / f.saturation_T)
-        self.b = fluid.first_order_step(self.b, b_static, f.eddy_time_constant_s, dt)
+        self.b_fast = fluid.first_order_step(self.b_fast, b_static, f.eddy_time_constant_s, dt)
+        if f.creep_fraction > 0 and f.creep_time_constant_s > 0:
+            # magnetic after-effect: part of the field reaches the static map only over seconds
+            self.b_slow = fluid.first_order_step(self.b_slow, b_static, f.creep_time_constant_s, dt)
+            self.b = (1.0 - f.creep_fraction) * self.b_fast + f.creep_fraction * self.b_slow
+        else:
+            self.b = self.b_fast
         tau_target = float(fluid.yield_stress(self.b, fl.model, fl.linear_c_Pa_per_T))
         self.tau = fluid.first_order_step(self.tau, tau_target, fl.response_time_s, dt)
         self.t_m = self.k_yield * self.tau + self.act.clutch.drag_torque_Nm
