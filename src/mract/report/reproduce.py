@@ -10,6 +10,7 @@ from pathlib import Path
 from mract.errors import InputError
 from mract.experiments.registry import REGISTRY, load_all
 from mract.report.console import console
+from mract.report.tables import paper_tables
 
 PAPERS = {"A": "Paper A - FPGA torque linearization with Hall-sensor feedback",
           "B": "Paper B - design and control of a 150 N m-class MR actuator",
@@ -61,6 +62,10 @@ def render_report(out: Path, names: list[str], metrics: dict, timings: dict) -> 
     lines = ["# mract reproduction report", "",
              "Every number below was computed by `mract reproduce` on the virtual bench; each experiment's "
              "folder holds its data, `metrics.json` and figures.", ""]
+    lines += ["## Summary: the papers' numbers beside ours", "",
+              "mract's method: the Hall/field-domain controller of `mract.control.torque` for papers A and B, "
+              "and for paper A's model validation the nominal-fluid Bingham estimator.", ""]
+    lines += paper_tables(metrics, _fmt)
     by_paper: dict[str, list[str]] = {}
     for name in names:
         by_paper.setdefault(REGISTRY[name].paper, []).append(name)
