@@ -67,15 +67,31 @@ def _worker_env() -> None:
         os.environ.setdefault(var, "1")
 
 
+def _spawn_environ() -> dict:
+    """Dask's nanny environment minus MALLOC_TRIM_THRESHOLD_.
+
+    Setting that variable switches off glibc's dynamic mmap threshold, so every large numpy
+    temporary is mmapped, page-faulted and unmapped again: the FEA assembly ran 2x slower in such
+    workers than in a plain process. The one-thread BLAS/OpenMP settings stay.
+    """
+    import dask
+
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return env
+
+
 @contextlib.contextmanager
 def local_cluster(workers: int | None = None) -> Iterator[DaskExecutor]:
     """A Dask LocalCluster of single-threaded worker processes, closed on exit."""
+    import dask
     from dask.distributed import Client, LocalCluster
 
     _worker_env()
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=40)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": _spawn_environ()}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=40)
     client = Client(cluster)
     try:
         yield DaskExecutor(client, f"dask LocalCluster ({n} workers)")

@@ -29,6 +29,7 @@ from skfem import Basis, BilinearForm, ElementTriP1, LinearForm, MeshTri, asm, c
 from skfem.helpers import dot, grad
 
 from mract.design.geometry import Geometry
+from mract.design.geometry import build as build_geometry
 from mract.physics.bh_curves import MU0, BHCurve, get as get_curve
 
 AIR, IRON, STEEL, FLUID, COIL = 0, 1, 2, 3, 4
@@ -239,3 +240,18 @@ def sweep(g: Geometry, currents, size_m: float = 1.0e-3, **materials) -> list[Fe
     """FEA at each current, warm-starting Newton from the previous (currents sorted ascending)."""
     model = MagnetostaticModel(g, size_m=size_m, **materials)
     return [model.solve(float(i)) for i in currents]
+
+
+def fea_fitness(spec, row) -> dict:
+    """High-fidelity fitness of one design row (r_i_m, r_c_m, turns, current_A): FEA gap field and the
+    eq. 5 torque (2/3) pi N tau_y(B_fea) (r_o^3 - r_i^3). Used for FEA-fitness batches on an executor."""
+    from mract.physics.clutch import yield_torque_coefficient
+    from mract.physics.fluid import yield_stress_mrf132dg
+
+    r_i, r_c, n, current = (float(v) for v in row)
+    g = build_geometry(spec.geometry, r_i, r_c, int(round(n)))
+    m = spec.materials
+    res = MagnetostaticModel(g, core=m.core, disks=m.disks, fluid=m.fluid, size_m=spec.fea.mesh_size_m).solve(current)
+    k = yield_torque_coefficient(g.gaps, g.r_i, g.r_o)
+    return {"b_gap_T": res.b_gap_mean_T, "torque_Nm": k * float(yield_stress_mrf132dg(res.b_gap_mean_T)),
+            "newton_iterations": res.newton_iterations}
