@@ -38,15 +38,22 @@ def _dask_cmd() -> list[str]:
 
 
 def _stop(procs) -> None:
+    """SIGTERM each started process group (a worker's nanny and its worker process), then SIGKILL."""
+    def signal_group(p, sig):
+        try:
+            os.killpg(p.pid, sig)
+        except ProcessLookupError:  # already gone
+            pass
+
     for p in procs:
         if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    deadline = time.time() + 15
+            signal_group(p, signal.SIGTERM)
+    deadline = time.time() + 10
     for p in procs:
         try:
             p.wait(timeout=max(deadline - time.time(), 0.1))
         except subprocess.TimeoutExpired:
-            p.kill()
+            signal_group(p, signal.SIGKILL)
             p.wait(timeout=5)
 
 
@@ -59,20 +66,21 @@ def cluster(tmp_path_factory):
            # the workers import the test-only experiment module from here
            "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
     procs = []
+    client = None
     try:
         procs.append(subprocess.Popen(
             _dask_cmd() + ["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
                            "--idle-timeout", "600"],
-            env=env, stdout=open(log_dir / "scheduler.log", "w"), stderr=subprocess.STDOUT))
+            env=env, stdout=open(log_dir / "scheduler.log", "w"), stderr=subprocess.STDOUT, start_new_session=True))
         for k in range(2):
             procs.append(subprocess.Popen(
                 _dask_cmd() + ["worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--nworkers", "1",
                                "--no-dashboard", "--name", f"w{k}", "--death-timeout", "60", "--memory-limit", "0"],
-                env=env, stdout=open(log_dir / f"worker{k}.log", "w"), stderr=subprocess.STDOUT))
+                env=env, stdout=open(log_dir / f"worker{k}.log", "w"), stderr=subprocess.STDOUT,
+                start_new_session=True))
         from dask.distributed import Client
 
         deadline = time.time() + START_TIMEOUT_S
-        client = None
         while client is None:
             try:
                 client = Client(address, timeout=5)
@@ -81,9 +89,13 @@ def cluster(tmp_path_factory):
                     raise RuntimeError("dask scheduler did not start: " + (log_dir / "scheduler.log").read_text())
                 time.sleep(0.5)
         client.wait_for_workers(2, timeout=max(deadline - time.time(), 5))
-        client.close()
         yield address
     finally:
+        if client is not None:
+            try:  # a clean, fast shutdown of scheduler and workers; _stop makes sure of it
+                client.shutdown()
+            except Exception:
+                pass
         _stop(procs)
 
 

@@ -137,6 +137,19 @@ def test_sweep_runs_an_experiment_over_config_values(tmp_path):
                         progress=False)
 
 
+def test_cli_sweep(tmp_path):
+    out = tmp_path / "sweep"
+    r = CliRunner().invoke(_cli(), ["sweep", sweep_helpers.NAME, "--config", "mra-150", "--param",
+                                    "coil.resistance_ohm~uniform(3,5)", "--samples", "3", "--seed", "5",
+                                    "--metric", "resistance_ohm", "--out", str(out), "--scheduler", "in-process"])
+    assert r.exit_code == 0, r.output
+    data = json.loads((out / "sweep.json").read_text())
+    values = [row["resistance_ohm"] for row in data["rows"]]
+    assert len(values) == 3 and all(3 <= v <= 5 for v in values)
+    assert data["summary"]["resistance_ohm"]["mean"] == pytest.approx(np.mean(values))
+    assert (out / "sweep.png").exists()
+
+
 def test_executor_choice():
     with executor_for(None, work_s=0.1) as ex:
         assert ex.name == "in-process"

@@ -160,7 +160,7 @@ def _build(cls, name: str, table: dict):
     return cls(**kwargs)
 
 
-def _build_limits(cls, name: str, table: dict, limits: dict, ints=()):
+def _build_limits(name: str, table: dict, limits: dict, ints=()):
     for key in table:
         if key not in limits:
             raise InputError(f"{name}.{key}", table[key], "known keys: " + ", ".join(limits))
@@ -183,10 +183,10 @@ def from_dict(data: dict, source: str = "<dict>") -> DesignSpec:
     base = data.get("base_config", "mra-150")
     if not isinstance(base, str):
         raise InputError("base_config", base, "an actuator config path or reference name")
-    geo = _build_limits(FixedGeometry, "geometry", _table(data, "geometry"), GEOMETRY_LIMITS, ints=("stator_disks",))
-    coil = _build_limits(FixedGeometry, "coil", _table(data, "coil"), COIL_LIMITS)
+    geo = _build_limits("geometry", _table(data, "geometry"), GEOMETRY_LIMITS, ints=("stator_disks",))
+    coil = _build_limits("coil", _table(data, "coil"), COIL_LIMITS)
     fixed = FixedGeometry(**geo, **coil)
-    thermal = ThermalSpec(**_build_limits(ThermalSpec, "thermal", _table(data, "thermal"), THERMAL_LIMITS))
+    thermal = ThermalSpec(**_build_limits("thermal", _table(data, "thermal"), THERMAL_LIMITS))
     spec = DesignSpec(
         name=name, description=str(data.get("description", "")), base_config=base,
         variables=_build(Variables, "variables", _table(data, "variables")),

@@ -1,0 +1,50 @@
+"""`design-mra` end to end: paper B's problem on the reference spec, against the issue's acceptance bands."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from mract import config as cfg
+from mract.experiments.registry import get
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("design-mra")
+    metrics = get("design-mra").run(None, out)
+    return out, metrics
+
+
+def test_optimum_is_near_paper_b(run):
+    _, m = run
+    assert m["r_i_mm"] == pytest.approx(35.7, abs=3.0)
+    assert m["r_c_mm"] == pytest.approx(19.5, abs=3.0)
+    assert m["turns"] == pytest.approx(268, rel=0.25)
+    assert m["current_A"] == pytest.approx(2.0, abs=0.3)
+    assert m["max_torque_Nm"] == pytest.approx(153.7, rel=0.10)
+    assert m["constraints_satisfied"] is True
+    assert m["B_fluid_T"] <= 1.2 and m["fluid_temp_C"] <= 130.0 and m["current_A"] <= m["I_max_A"]
+    assert m["coil_temp_C"] <= 155.0 + 1e-6
+
+
+def test_fea_agrees_with_the_circuit_to_the_knee(run):
+    _, m = run
+    assert m["fea_max_rel_error"] < 0.10
+    assert 0.5 < m["fea_knee_current_A"] <= 3.0
+
+
+def test_outputs_and_config(run):
+    out, m = run
+    on_disk = json.loads((out / "metrics.json").read_text())
+    assert on_disk["turns"] == m["turns"]
+    for name in ("torque_vs_current", "temperatures_vs_current", "convergence", "pareto", "fea_check"):
+        assert (out / f"{name}.png").stat().st_size > 1000
+    assert json.loads((out / "design.json").read_text())["history"]
+    act = cfg.load(out / "actuator.toml")
+    assert act.name == "mra-150-design"
+    assert act.clutch.r_inner_m == pytest.approx(m["r_i_mm"] / 1e3)
+    assert act.coil.current_limit_A == pytest.approx(m["current_A"])
+    base = cfg.load("mra-150")
+    assert act.mechanics == base.mechanics and act.control == base.control and act.sensors == base.sensors
