@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mract.control.estimators import (ArxEstimator, BinghamHallEstimator, CurrentModelEstimator, MonotoneMap,
-                                      StaticHallEstimator, fit_first_order_step)
+                                      StaticHallEstimator, SweepData, fit_creep_tail, fit_first_order_step)
 from mract.control.pid import PID
 from mract.control.thermal_limit import ThermalCurrentLimit
 from mract.control.torque import AntagonisticAllocator, SafetyLayer, sine_response
@@ -86,6 +86,59 @@ def test_current_model_first_order_lag():
     for _ in range(50):
         y = m.step(1.0)
     assert y == pytest.approx(10 * (1 - math.exp(-1.0)), rel=1e-9)
+
+
+def test_current_model_with_creep_closed_form():
+    """x = (1 - f)(1 - e^(-t/tau_m)) + f (1 - e^(-t/tau_c)) after a unit current step from rest."""
+    f, tm, tc, dt = 0.1, 0.025, 10.0, 0.001
+    m = CurrentModelEstimator(MonotoneMap([0, 1], [0, 10]), tm, dt, creep_fraction=f, creep_tau_s=tc)
+    m.reset(0.0)
+    y = [m.step(1.0) for _ in range(30000)]
+    for n in (100, 2000, 30000):
+        t = n * dt
+        x = (1 - f) * (1 - math.exp(-t / tm)) + f * (1 - math.exp(-t / tc))
+        assert y[n - 1] == pytest.approx(10 * x, rel=1e-9)
+    # no creep time constant: the plain lag model, whatever the fraction says
+    plain = CurrentModelEstimator(MonotoneMap([0, 1], [0, 10]), tm, dt, creep_fraction=0.2, creep_tau_s=0.0)
+    plain.reset(0.0)
+    assert [plain.step(1.0) for _ in range(3)][-1] == pytest.approx(10 * (1 - math.exp(-3 * dt / tm)))
+    with pytest.raises(InputError):
+        CurrentModelEstimator(MonotoneMap([0, 1], [0, 10]), tm, dt, creep_fraction=1.0, creep_tau_s=1.0)
+
+
+def test_fit_creep_tail_recovers_fraction_and_time_constant():
+    t = np.linspace(0.5, 120.0, 2400)
+    x = 0.7 * (1.0 - 0.08 * np.exp(-t / 12.0)) + np.random.default_rng(0).normal(0, 1e-4, t.size)
+    x_inf, amp, tau, rms = fit_creep_tail(t, x, 1.0, 240.0)
+    assert x_inf == pytest.approx(0.7, rel=1e-3)
+    assert amp / x_inf == pytest.approx(0.08, rel=0.01)
+    assert tau == pytest.approx(12.0, rel=0.01)
+    assert rms < 2e-4
+
+
+def test_sweep_equivalent_current():
+    """The model's field over a staircase: f = 0 gives the measured current; with creep the rising
+    levels lag below the current (x_s has not caught up), and a falling level sits above the rising
+    level of the same current (the creep looks like a wider loop on a staircase)."""
+    dt, hold = 0.001, 1.0
+    levels = np.r_[0.0, 0.5, 1.0, 0.5, 0.0]
+    k = np.repeat(np.arange(levels.size), int(hold / dt))
+    i = levels[k]
+    settled = np.tile(np.arange(int(hold / dt)) * dt >= 0.6 * hold, levels.size)
+    sw = SweepData(levels, levels.copy(), np.zeros(5), np.zeros(5), np.array([1, 1, 1, 0, 0], bool), i, k, settled, dt)
+    assert np.array_equal(sw.equivalent_current(0.0, 0.0), levels)
+    x = sw.equivalent_current(0.1, 5.0)
+    assert x[1] < 0.5 and x[2] < 1.0 and x[3] > x[1] and x[4] > 0.0
+    # level 1 by hand: x_s(t) = 0.5 (1 - e^(-t/5)) over its settled part, x = 0.9 i + 0.1 x_s
+    tt = (np.arange(int(hold / dt)) + 1) * dt
+    xs = 0.5 * (1 - np.exp(-tt / 5.0))
+    assert x[1] == pytest.approx(float(np.mean((0.9 * 0.5 + 0.1 * xs)[tt > 0.6 * hold])), rel=1e-3)
+
+
+def test_monotone_map_vectorized_inverse():
+    m = MonotoneMap(np.linspace(0, 2, 11), np.linspace(0, 2, 11) ** 2 + np.linspace(0, 2, 11))
+    w = np.array([-0.5, 0.1, 1.7, 5.9, 9.0])
+    assert np.allclose(m.inverse_evaluate(w), [m.inverse(v) for v in w])
 
 
 def test_fit_first_order_step():

@@ -7,6 +7,7 @@ from mract import config
 from mract.control.estimators import identify_bench
 from mract.control.torque import CONTROLLERS, make_controller, run_tracking
 from mract.errors import InputError
+from mract.sim.layout import M_TORQUE
 from mract.sim.plant import static_torque
 from mract.sysid.signals import parse_reference
 
@@ -28,6 +29,36 @@ def test_identified_static_map_close_to_plant(mra):
         assert m.torque_of_current(i) == pytest.approx(float(static_torque(act, i)), rel=0.03, abs=0.3)
     assert m.hall_lag_s == pytest.approx(act.field.eddy_time_constant_s, rel=0.1)
     assert m.coil_tau_s == pytest.approx(act.coil.inductance_H / act.coil.resistance_ohm, rel=0.02)
+
+
+def test_identified_creep_close_to_plant(mra):
+    """The long current step finds the slow field part; a bench without one identifies none."""
+    act, m = mra
+    assert act.field.creep_fraction > 0  # mra-150 is calibrated with creep
+    assert m.creep_fraction == pytest.approx(act.field.creep_fraction, rel=0.1)
+    assert m.creep_tau_s == pytest.approx(act.field.creep_time_constant_s, rel=0.1)
+    plain = identify_bench(act.replace(**{"field.creep_fraction": 0.0}), hall=False)
+    assert plain.creep_fraction == 0.0 and plain.creep_tau_s == 0.0
+
+
+def test_model_reference_ff_compensates_creep(mra):
+    """Paper B Fig. 7: with the identified slow part in the model the current creeps down and the torque
+    holds; the same controller without it holds the current and the torque creeps up with the field."""
+    act, m = mra
+    ref = parse_reference("step:amp=40,t0=0.5")
+    out = {}
+    for creep_model in (True, False):
+        res, _ = run_tracking(act, m, "model-reference-ff", ref, 20.0, creep_model=creep_model)
+        t, i = res.t_tick, res.i_cmd[:, 0]
+        e = res.meas[:, M_TORQUE] - ref(t)
+        win = lambda a, b, x: float(np.mean(x[(t >= a) & (t < b)]))
+        out[creep_model] = (win(1.9, 2.1, i) - win(19.0, 20.0, i), win(1.9, 2.1, e), win(19.0, 20.0, e))
+    creep_i, e2, e20 = out[True]
+    assert creep_i > 0.03  # A: the current creeps down by ~7 % of its 0.59 A
+    assert abs(e20 - e2) < 0.1  # N m: the torque does not drift
+    creep_i, e2, e20 = out[False]
+    assert abs(creep_i) < 1e-6  # without the slow part the current is flat once the fast lag has settled
+    assert e20 - e2 > 2.0  # and the torque creeps up by several N m
 
 
 def test_model_reference_ff_is_open_loop(mra):

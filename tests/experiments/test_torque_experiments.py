@@ -45,11 +45,22 @@ def test_hall_tracking_short(tmp_path):
     _limits_ok(m)
 
 
-def test_step_short_surge(tmp_path):
-    m = _run("step-100s", tmp_path, duration_s=6.0)
-    assert m["current"]["model-reference-ff"]["surge_ratio"] > 1.05  # surges, then decays
+def test_step_short_surge_then_creep(tmp_path):
+    """Paper B Fig. 7c on a 15 s step: the current surges, then creeps down over seconds (mra-150 is
+    calibrated with a slow field part), while the torque error stays inside +-0.5 N m."""
+    m = _run("step-100s", tmp_path, duration_s=15.0)
+    ff = m["current"]["model-reference-ff"]
+    assert m["current_peak_over_final"]["model-reference-ff"] > 1.15  # the surge
+    assert ff["t_peak_s"] < 0.2  # right at the step
+    # the creep: from 2 s to the end the current comes down by > 25 mA (~5 % of its final 0.59 A)
+    assert m["current_creep_A"]["model-reference-ff"] > 0.025
+    assert m["current_creep_A"]["model-reference-ff"] > 0.04 * ff["i_final_A"]
+    assert ff["i_at_2s_A"] < ff["i_peak_A"]  # it creeps down from below the surge's peak
+    # mract's Hall loop sees the creep in B and lowers its current as well
+    assert m["current_creep_A"]["mract"] > 0.02
     assert m["max_abs_error_after_settling_Nm"]["model-reference-ff"] <= 0.5
     assert m["rmse_Nm"]["mract"] < m["rmse_Nm"]["model-reference-ff"]
+    assert m["identified_creep_fraction"] > 0.05
     _limits_ok(m)
 
 

@@ -10,7 +10,10 @@ the sensors and the amplifier's monitors), never the plant's config:
 * `CurrentModelEstimator` -- paper B's current-driven model (Fig. 5): a static Bingham map T(i),
   identified from a static current sweep on the torque sensor, driven through a first-order lag
   tau_m (the coil's L/R, identified from the amplifier's voltage and current monitors) -- the
-  field build-up the designers model; the eddy-current lag of the iron is what it lacks.
+  field build-up the designers model; the eddy-current lag of the iron is what it lacks. A fraction
+  f of the field follows the current only with a slow time constant tau_c (the "torque creep" of
+  paper B section 4, "magnetic flux relaxation"), identified from a long current step read on the
+  torque sensor (`identify_creep`).
 * `MonotoneMap` -- identified monotone static maps (current -> Hall, Hall -> torque) with inverses,
   used by mract's controller.
 """
@@ -83,6 +86,16 @@ class MonotoneMap:
         s1 = (self.y[-1] - self.y[-2]) / (self.x[-1] - self.x[-2])
         out = np.where(lo, self.y[0] + s0 * (v - self.x[0]), out)
         return np.where(hi, self.y[-1] + s1 * (v - self.x[-1]), out)
+
+    def inverse_evaluate(self, w) -> np.ndarray:
+        """Vectorized inverse."""
+        w = np.asarray(w, dtype=float)
+        out = np.interp(w, self.y, self.x)
+        lo, hi = w < self.y[0], w > self.y[-1]
+        s0 = (self.x[1] - self.x[0]) / (self.y[1] - self.y[0])
+        s1 = (self.x[-1] - self.x[-2]) / (self.y[-1] - self.y[-2])
+        out = np.where(lo, self.x[0] + s0 * (w - self.y[0]), out)
+        return np.where(hi, self.x[-1] + s1 * (w - self.y[-1]), out)
 
     def to_dict(self) -> dict:
         return {"x": self.x.tolist(), "y": self.y.tolist()}
@@ -206,26 +219,48 @@ class ArxEstimator:
 
 
 class CurrentModelEstimator:
-    """Paper B's current-driven torque model: x' = (i - x)/tau_m, T^ = T_s(x) (exact ZOH step).
+    """Paper B's current-driven torque model, with the slow field part when one was identified.
+
+    In equivalent-current units (x: the current whose static field equals the present field),
+    exact ZOH steps of
+
+        x_f' = (i - x_f) / tau_m          the field build-up (coil L/R)
+        x_s' = (i - x_s) / tau_c          the slow after-effect ("torque creep", paper B sec. 4)
+        x    = (1 - f) x_f + f x_s,       T^ = T_s(x)
 
     T_s is the static map identified from a current sweep on the torque sensor (paper B eq. 5's
-    role: the Bingham torque of the magnetic circuit's field); tau_m the model's field build-up.
+    role: the Bingham torque of the magnetic circuit's field); f = 0 gives the plain lag model.
     """
 
-    def __init__(self, static_map: MonotoneMap, tau_s: float, dt: float):
+    def __init__(self, static_map: MonotoneMap, tau_s: float, dt: float, creep_fraction: float = 0.0,
+                 creep_tau_s: float = 0.0):
         if not tau_s >= 0:
             raise InputError("model.tau_s", tau_s, ">= 0 s")
+        if not 0.0 <= creep_fraction < 1.0:
+            raise InputError("model.creep_fraction", creep_fraction, "0 <= f < 1")
+        if not creep_tau_s >= 0:
+            raise InputError("model.creep_tau_s", creep_tau_s, ">= 0 s")
         self.map = static_map
         self.tau_s = float(tau_s)
         self.decay = math.exp(-dt / tau_s) if tau_s > 0 else 0.0
+        self.f = float(creep_fraction) if creep_tau_s > 0 else 0.0
+        self.creep_tau_s = float(creep_tau_s)
+        self.decay_c = math.exp(-dt / creep_tau_s) if creep_tau_s > 0 else 0.0
         self.reset()
 
     def reset(self, i0: float = 0.0) -> None:
+        self.x_f = float(i0)
+        self.x_s = float(i0)
         self.x = float(i0)
 
     def step(self, i_A: float) -> float:
         """Advance one tick with the current held at i_A; returns the torque at the tick's end."""
-        self.x = i_A + (self.x - i_A) * self.decay
+        self.x_f = i_A + (self.x_f - i_A) * self.decay
+        if self.f > 0.0:
+            self.x_s = i_A + (self.x_s - i_A) * self.decay_c
+            self.x = (1.0 - self.f) * self.x_f + self.f * self.x_s
+        else:
+            self.x = self.x_f
         return self.map(self.x)
 
     def torque(self) -> float:
@@ -245,6 +280,30 @@ class SweepData:
     hall_V: np.ndarray
     torque_Nm: np.ndarray
     rising: np.ndarray  # True on the ascending half
+    # per control tick: the measured current, the level index and the "settled" averaging mask
+    i_tick_A: np.ndarray | None = None
+    level: np.ndarray | None = None
+    settled: np.ndarray | None = None
+    dt: float = 0.0
+
+    def equivalent_current(self, creep_fraction: float, creep_tau_s: float) -> np.ndarray:
+        """Per level, the model's field state x = (1 - f) i + f x_s averaged like the sensors.
+
+        x_s' = (i - x_s)/tau_c is run over the measured current of the whole staircase (exact ZOH
+        steps), so a level's torque is paired with the field the slow part had really reached
+        (the fast part, tau_m ~ ms, has settled within each hold). f = 0 gives i_meas_A itself.
+        """
+        if not creep_fraction > 0 or not creep_tau_s > 0 or self.i_tick_A is None:
+            return self.i_meas_A.copy()
+        i = self.i_tick_A
+        a = math.exp(-self.dt / creep_tau_s)
+        # x_s[k] after tick k with i[k] held: the exact first-order recursion, as a linear filter
+        from scipy.signal import lfilter
+
+        xs = lfilter([1.0 - a], [1.0, -a], i)
+        x = (1.0 - creep_fraction) * i + creep_fraction * xs
+        n = self.i_meas_A.size
+        return np.array([x[(self.level == j) & self.settled].mean() for j in range(n)])
 
 
 @dataclass
@@ -257,6 +316,8 @@ class BenchModels:
     sweep: SweepData
     torque_of_current: MonotoneMap  # ascending branch, from the torque sensor
     coil_tau_s: float  # L/R from the voltage and current monitors
+    creep_fraction: float = 0.0  # slow part f of the field, from a long current step (identify_creep)
+    creep_tau_s: float = 0.0  # its time constant tau_c (0: none found)
     has_hall: bool = False
     hall_v0_V: float = 0.0
     hall_of_current_up: MonotoneMap | None = None
@@ -293,7 +354,8 @@ def static_sweep(act, i_max_A: float | None = None, levels: int = 31, hold_s: fl
     settled = frac >= 0.6
     mean = lambda col: np.array([res.meas[(k == j) & settled, col].mean() for j in range(n)])
     rising = np.r_[np.ones(levels, bool), np.zeros(n - levels, bool)]
-    return SweepData(stairs, mean(M_I0), mean(M_HALL0), mean(M_TORQUE), rising)
+    return SweepData(stairs, mean(M_I0), mean(M_HALL0), mean(M_TORQUE), rising,
+                     res.meas[:, M_I0].copy(), k, settled, float(res.dt_ctrl))
 
 
 def fit_first_order_step(t, y) -> float:
@@ -346,6 +408,96 @@ def identify_hall_lag(act, i0_A: float, i1_A: float, duration_s: float = 0.6, se
     return fit_first_order_step(res.t_tick[after] - t_step, res.meas[after, col])
 
 
+def fit_creep_tail(t, x, tau_min_s: float, tau_max_s: float) -> tuple[float, float, float, float]:
+    """Least squares x(t) = x_inf - A e^(-t/tau_c) over tau_c in [tau_min, tau_max].
+
+    For each tau_c the model is linear in (x_inf, A); tau_c is searched on a log grid and refined by
+    golden section. Returns (x_inf, A, tau_c, rms residual).
+    """
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+
+    def solve(tau):
+        phi = np.c_[np.ones_like(t), -np.exp(-t / tau)]
+        coef, *_ = np.linalg.lstsq(phi, x, rcond=None)
+        return float(np.sum((phi @ coef - x) ** 2)), coef
+
+    grid = np.logspace(math.log10(tau_min_s), math.log10(tau_max_s), 61)
+    errs = [solve(v)[0] for v in grid]
+    j = int(np.argmin(errs))
+    lo, hi = math.log(grid[max(j - 1, 0)]), math.log(grid[min(j + 1, grid.size - 1)])
+    for _ in range(40):  # golden section on log tau
+        m1, m2 = lo + 0.382 * (hi - lo), lo + 0.618 * (hi - lo)
+        if solve(math.exp(m1))[0] < solve(math.exp(m2))[0]:
+            hi = m2
+        else:
+            lo = m1
+    tau = math.exp(0.5 * (lo + hi))
+    sse, (x_inf, amp) = solve(tau)
+    return float(x_inf), float(amp), float(tau), float(math.sqrt(sse / t.size))
+
+
+@dataclass
+class CreepIdentification:
+    """The long-step record and the slow field part fitted to it (`identify_creep`)."""
+
+    fraction: float
+    tau_s: float
+    i_step_A: float
+    t_s: np.ndarray  # block times after the step
+    torque_Nm: np.ndarray  # block means of the torque sensor
+    x_equiv_A: np.ndarray  # the same, as equivalent current through the static map
+    x_inf_A: float
+    rms_residual_A: float
+    iterations: int
+    torque_of_current: MonotoneMap  # the sweep's ascending map, paired with the model's field
+
+
+def identify_creep(act, sweep: SweepData, i_step_A: float, *, duration_s: float = 120.0, skip_s: float = 0.5,
+                   block_s: float = 0.05, iterations: int = 6, min_fraction: float = 0.005,
+                   seed: int | None = None) -> CreepIdentification:
+    """The slow part of the field from a long current step 0 -> i_step read on the torque sensor.
+
+    Paper B's designers see it as the torque creeping up at a constant current. The torque record
+    (block means over `block_s`, from `skip_s` after the step, when the fast lags have settled) is
+    turned into the equivalent current x(t) = T_s^-1(T(t)) through the sweep's static map, and
+    x(t) = x_inf - A e^(-t/tau_c) is fitted (`fit_creep_tail`): with the model of
+    `CurrentModelEstimator` started from rest, x = i_step (1 - f e^(-t/tau_c)) there, so f = A/x_inf.
+    The staircase itself is slow enough for the creep to bias it, so the map is rebuilt from
+    `SweepData.equivalent_current(f, tau_c)` and the fit repeated until (f, tau_c) settle (a fixed
+    point, a few iterations). A fraction below `min_fraction` is reported as no creep (f = 0).
+    """
+    from mract.sim.layout import M_TORQUE
+    from mract.sim.loop import simulate
+
+    t0 = 0.2
+    res = simulate(act, t0 + duration_s, currents=lambda t: np.c_[np.where(t >= t0, i_step_A, 0.0), np.zeros_like(t)],
+                   seed=seed)
+    tt = res.t_tick - t0
+    nb = max(1, int(round(block_s / res.dt_ctrl)))
+    use = tt >= skip_s
+    n = (np.count_nonzero(use) // nb) * nb
+    tb = tt[use][:n].reshape(-1, nb).mean(axis=1)
+    yb = res.meas[use, M_TORQUE][:n].reshape(-1, nb).mean(axis=1)
+    up = sweep.rising
+    f, tau = 0.0, 0.0
+    k = 0
+    for k in range(1, iterations + 1):
+        t_of_x = MonotoneMap(sweep.equivalent_current(f, tau)[up], sweep.torque_Nm[up])
+        xb = t_of_x.inverse_evaluate(yb)
+        x_inf, amp, tau_new, rms = fit_creep_tail(tb, xb, 2.0 * skip_s, 2.0 * duration_s)
+        f_new = amp / x_inf if x_inf > 0 else 0.0
+        if not f_new >= min_fraction:
+            f_new, tau_new = 0.0, 0.0
+        done = abs(f_new - f) < 1e-4 and abs(tau_new - tau) <= 1e-3 * max(tau, 1e-9)
+        f, tau = min(f_new, 0.5), tau_new
+        if done or f == 0.0:
+            break
+    t_of_x = MonotoneMap(sweep.equivalent_current(f, tau)[up], sweep.torque_Nm[up])
+    xb = t_of_x.inverse_evaluate(yb)
+    return CreepIdentification(f, tau, float(i_step_A), tb, yb, xb, float(x_inf), float(rms), k, t_of_x)
+
+
 @dataclass
 class ArxIdentification:
     """Paper A's identification record and its fit (static k B estimator + ARX of eq. 6)."""
@@ -391,6 +543,11 @@ def identify_hall_arx(act, v0_V: float, *, sweep: SweepData | None = None, offse
 def identify_bench(act, *, seed: int = 11, hall: bool | None = None, arx_current: tuple | None = None) -> BenchModels:
     """Run the bench identifications on `act` (open loop, sensors only) and return the models.
 
+    Runs: the static staircase (torque sensor, Hall, current monitor), a current step on the torque
+    sensor (its first-order lag), a 120 s current step for the slow field part (`identify_creep`; the
+    static maps pair each staircase level with the model's field x, see `SweepData.equivalent_current`),
+    the coil's L/R from the amplifier's monitors and, with a Hall sensor, its maps, lag and paper A's ARX.
+
     hall: identify the Hall maps and paper A's ARX (default: when the config has a Hall sensor).
     arx_current: (offset, amplitude) in A of the ARX identification multi-sine (default half the
     rated current each).
@@ -398,16 +555,23 @@ def identify_bench(act, *, seed: int = 11, hall: bool | None = None, arx_current
     from mract.sim.layout import M_HALL0
     from mract.sim.loop import simulate
 
+    from mract.sim.layout import M_TORQUE
+
     dt = 1.0 / act.control.rate_Hz
     sweep = static_sweep(act, seed=seed)
     up = sweep.rising
-    t_of_i = MonotoneMap(sweep.i_meas_A[up], sweep.torque_Nm[up])
+    raw = MonotoneMap(sweep.i_meas_A[up], sweep.torque_Nm[up])
+    i_mid = float(raw.inverse(0.3 * float(np.max(sweep.torque_Nm))))
+    torque_lag = identify_hall_lag(act, 0.6 * i_mid, 1.4 * i_mid, seed=seed + 4, column=M_TORQUE)
+    # the slow field part from a long step; the static maps then pair each level with the field reached
+    creep = identify_creep(act, sweep, i_mid, skip_s=max(0.5, 10.0 * torque_lag), seed=seed + 5)
+    x_lvl = sweep.equivalent_current(creep.fraction, creep.tau_s)
     models = BenchModels(dt=dt, current_limit_A=act.coil.current_limit_A, supply_voltage_V=act.coil.supply_voltage_V,
-                         sweep=sweep, torque_of_current=t_of_i, coil_tau_s=identify_coil(act, seed=seed + 1))
-    from mract.sim.layout import M_TORQUE
-
-    i_mid = float(t_of_i.inverse(0.3 * float(np.max(sweep.torque_Nm))))
-    models.torque_lag_s = identify_hall_lag(act, 0.6 * i_mid, 1.4 * i_mid, seed=seed + 4, column=M_TORQUE)
+                         sweep=sweep, torque_of_current=creep.torque_of_current,
+                         coil_tau_s=identify_coil(act, seed=seed + 1),
+                         creep_fraction=creep.fraction, creep_tau_s=creep.tau_s)
+    models.torque_lag_s = torque_lag
+    models.extra["creep_identification"] = creep
     has_hall = act.sensors.hall_gain_V_per_T > 0 if hall is None else hall
     if has_hall:
         rest = simulate(act, 0.2, currents=(0.0, 0.0), seed=seed + 2)
@@ -415,8 +579,8 @@ def identify_bench(act, *, seed: int = 11, hall: bool | None = None, arx_current
         down = ~up
         models.has_hall = True
         models.hall_v0_V = v0
-        models.hall_of_current_up = MonotoneMap(sweep.i_meas_A[up], sweep.hall_V[up])
-        models.hall_of_current_down = MonotoneMap(np.r_[sweep.i_meas_A[down], sweep.i_meas_A[up][-1]],
+        models.hall_of_current_up = MonotoneMap(x_lvl[up], sweep.hall_V[up])
+        models.hall_of_current_down = MonotoneMap(np.r_[x_lvl[down], x_lvl[up][-1]],
                                                   np.r_[sweep.hall_V[down], sweep.hall_V[up][-1]])
         models.torque_of_hall = MonotoneMap(sweep.hall_V, sweep.torque_Nm)
         models.hall_lag_s = identify_hall_lag(act, 0.6 * i_mid, 1.4 * i_mid, seed=seed + 3)

@@ -11,10 +11,12 @@ is clipped to the amplifier's rated current.
 * ``hall-pid`` -- paper A configuration 1: PID on the torque estimate T^ = ARX(T_s(Hall)),
   paper A eq. 3-6.
 * ``model-reference-ff`` -- paper B Fig. 5: the PID (Kp = 0.005, Ki = 0.5, Kd = 0, 1 ms) closes
-  its loop on the current-driven model's torque; its output current drives the clutch open loop.
+  its loop on the current-driven model's torque (with the identified slow field part); its output
+  current drives the clutch open loop.
 * ``mract`` -- inverse static map + inverse eddy lag (lead) feedforward in the Hall-field domain,
-  with a branch-switching inverse of the identified current -> field hysteresis, plus a fast PI loop
-  on the Hall field (the Hall sensor sees B after the eddy lag, so the loop closes around the lag).
+  with a branch-switching inverse of the identified current -> field hysteresis and of the identified
+  creep, plus a fast PI loop on the Hall field (the Hall sensor sees B after the eddy lag and with its
+  creep, so the loop closes around both).
 """
 
 from __future__ import annotations
@@ -125,15 +127,20 @@ class ModelReferenceFF(_Base):
     """Paper B Fig. 5: e = T_ref - T_model; i = PID(e); T_model advanced by the current-driven model.
 
     Kp = 0.005 A/(N m), Ki = 0.5 A/(N m s), Kd = 0, 1 ms (paper B section 4). The clutch never
-    feeds back: the loop is closed on the model only (open-loop torque control).
+    feeds back: the loop is closed on the model only (open-loop torque control). The model is
+    `CurrentModelEstimator` with the bench's identified creep (f, tau_c); as its field creeps up the
+    PID lowers the current (paper B Fig. 7c: "a creep-like decay before settling"). creep_model=False
+    drops the slow part (the plain lag model).
     """
 
     name = "model-reference-ff"
 
-    def __init__(self, models, reference, motor_rpm, *, kp=0.005, ki=0.5, kd=0.0, tau_model_s=None):
+    def __init__(self, models, reference, motor_rpm, *, kp=0.005, ki=0.5, kd=0.0, tau_model_s=None,
+                 creep_model=True):
         super().__init__(models, reference, motor_rpm)
         tau = models.coil_tau_s if tau_model_s is None else tau_model_s
-        self.model = CurrentModelEstimator(models.torque_of_current, tau, self.dt)
+        f, tc = (models.creep_fraction, models.creep_tau_s) if creep_model else (0.0, 0.0)
+        self.model = CurrentModelEstimator(models.torque_of_current, tau, self.dt, f, tc)
         self.pid = PID(kp, ki, kd, self.dt, u_min=0.0, u_max=self.i_max)
         self.t_model = 0.0
 
@@ -155,26 +162,34 @@ class MractController(_Base):
     1. V_ref = T_hall^-1(T_ref): the Hall reading that gives the wanted torque (identified map).
     2. Inverse eddy lag (lead): V_s = V_ref + tau_e dV_ref/dt, derivative filtered by tau_d
        (the inverse of B' = (B_s(i) - B)/tau_e with tau_e identified from a current step on the Hall).
-    3. Inverse hysteresis: i_ff = V_hall(i)^-1(V_s) on the identified ascending or descending branch,
-       chosen by the sign of dV_s/dt (a play-type inverse of the current -> field loop).
-    4. Feedback on the Hall field: i = i_ff + PI(V_ref - V_meas), crossover w_c, so the loop closes
-       around the lag: Kp = w_c tau_e / (dV/di), Ki = Kp / T_i.
-    5. Output limited to the amplifier's rated current (both signs: a short negative current
+    3. Inverse hysteresis: x_ff = V_hall(x)^-1(V_s) on the identified ascending or descending branch,
+       chosen by the sign of dV_s/dt (a play-type inverse of the current -> field loop); x is the
+       equivalent current of the static maps (`CurrentModelEstimator`).
+    4. Inverse creep, when the bench identification found a slow field part (f, tau_c): the fast
+       part must make up what the slow part x_s has not reached yet,
+       i_ff = (x_ff - f x_s) / (1 - f), with x_s' = (i - x_s)/tau_c advanced by the applied current.
+    5. Feedback on the Hall field: i = i_ff + PI(V_ref - V_meas), crossover w_c, so the loop closes
+       around the lag: Kp = w_c tau_e / (dV/di), Ki = Kp / T_i. The Hall sensor reads B with its
+       creep, so the PI also removes whatever the creep model leaves.
+    6. Output limited to the amplifier's rated current (both signs: a short negative current
        pulls the field down faster), never beyond it.
     """
 
     name = "mract"
 
     def __init__(self, models, reference, motor_rpm, *, crossover_hz=60.0, ti_s=0.01, tau_d_s=0.002,
-                 hysteresis_inverse=True):
+                 hysteresis_inverse=True, creep_inverse=True):
         if not models.has_hall:
             raise InputError("mract controller", models.has_hall, "bench models with a Hall sensor")
         super().__init__(models, reference, motor_rpm)
         self.tau_e = models.hall_lag_s
         self.tau_d = tau_d_s
         self.hyst = hysteresis_inverse
+        self.f = models.creep_fraction if creep_inverse and models.creep_tau_s > 0 else 0.0
+        self.decay_c = math.exp(-self.dt / models.creep_tau_s) if self.f > 0 else 0.0
         v_op = models.hall_of_current_up(self.i_op)
-        g_iv = max(models.hall_of_current_up.slope(self.i_op), 1e-9)  # V per A at the operating point
+        # V per A at the operating point, on the fast time scale (the slow part f has not moved yet)
+        g_iv = max((1.0 - self.f) * models.hall_of_current_up.slope(self.i_op), 1e-9)
         kp = 2.0 * math.pi * crossover_hz * self.tau_e / g_iv
         self.pid = PID(kp, kp / ti_s, 0.0, self.dt, u_min=-self.i_max, u_max=self.i_max)
         self._v_op = v_op
@@ -186,6 +201,7 @@ class MractController(_Base):
         self.v_prev = None
         self.dv = 0.0
         self.rising = True
+        self.x_s = 0.0
 
     def step(self, t, meas):
         m = self.models
@@ -205,8 +221,12 @@ class MractController(_Base):
         else:
             branch = m.hall_of_current_up
         i_ff = branch.inverse(v_s)
+        if self.f > 0.0:
+            i_ff = (i_ff - self.f * self.x_s) / (1.0 - self.f)
         i_ff = min(max(i_ff, -self.i_max), self.i_max)
         i = self.pid.step(v_ref, meas[M_HALL0], u_ff=i_ff)
+        if self.f > 0.0:
+            self.x_s = i + (self.x_s - i) * self.decay_c
         return i, 0.0, self.motor_rpm
 
 

@@ -5,7 +5,17 @@ Controllers (c) `model-reference-ff` (paper B Fig. 5, Kp = 0.005, Ki = 0.5, Kd =
 Paper B reports the steady state: error within +-0.5 N m, RMSE 0.21 N m, std 0.18 N m; here those
 are computed against the torque sensor from 2 s after the step on (settled: > 30 identified lag
 time constants), with `_true` twins against the plant's torque and the whole-run RMSE besides.
-The current trace of (c) surges when the step comes and then decays to its steady value.
+
+Paper B's Fig. 7c: the current of (c) "surges to a high value" at the step and then "exhibits a
+creep-like decay before settling to a lower steady-state value", the model's compensation of the
+fluid's torque creep. Here the model carries the slow field part identified from a long current step
+(`mract.control.estimators.identify_creep`), so the PID on the model lowers the current as the model's
+field creeps up. Per controller, from the commanded current i(t):
+
+* `current_peak_over_final` = max i / i_final, i_final the mean over the last 10 % of the run;
+* `current_creep_A` = i(2 s) - i(end), each a mean over a window (0.2 s around t = 2 s, the last 1 s);
+* `current_creep_time_s`: time from the step until the current, smoothed over 0.5 s, has come down to
+  i_final + 0.1 (i(2 s) - i_final), i.e. 90 % of the creep seen after 2 s (nan without creep).
 """
 
 from __future__ import annotations
@@ -25,6 +35,32 @@ from mract.sysid.signals import parse_reference
 STEP_NM, T_STEP_S, SETTLE_S, DURATION_S = 40.0, 0.5, 2.0, 100.0
 CONTROLLERS = ("model-reference-ff", "mract")
 SAVE_EVERY = 10  # ticks per saved row (100 Hz)
+
+
+T_CREEP_S = 2.0  # "shortly after the surge": the creep is measured from here to the run's end
+
+
+def current_creep(t, i, t_step: float, t_from: float = T_CREEP_S) -> dict:
+    """Creep figures of a current trace (see the module docstring)."""
+    after = t >= t_step
+    ii = i[after]
+    final = float(np.mean(ii[-max(1, ii.size // 10):]))
+    peak = float(np.max(ii))
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    i_from = float(np.mean(i[np.abs(t - t_from) <= 0.1]))
+    i_end = float(np.mean(i[t >= t[-1] - 1.0]))
+    creep = i_from - i_end
+    creep_time = float("nan")
+    excess = i_from - final
+    if excess > 0:
+        w = max(1, int(round(0.5 / dt)))
+        smooth = np.convolve(i, np.ones(w) / w, mode="same")
+        ok = (t >= t_from) & (t <= t[-1] - 0.25) & (smooth - final <= 0.1 * excess)
+        k = np.nonzero(ok)[0]
+        if k.size:
+            creep_time = float(t[k[0]] - t_step)
+    return {"peak_over_final": peak / final if final else float("nan"), "creep_A": creep,
+            "creep_time_s": creep_time, "i_at_creep_start_A": i_from, "i_end_A": i_end}
 
 
 def current_shape(t, i, t_step: float) -> dict:
@@ -53,6 +89,7 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
     ref = parse_reference(f"step:amp={STEP_NM:g},t0={T_STEP_S:g}")
     keys = ("rmse_Nm", "rmse_true_Nm", "max_abs_error_after_settling_Nm", "max_abs_error_after_settling_true_Nm",
             "std_Nm", "std_true_Nm", "mean_error_Nm", "rmse_full_Nm")
+    keys += ("current_peak_over_final", "current_creep_A", "current_creep_time_s")
     metrics: dict = {k: {} for k in keys}
     metrics["current"] = {}
     per_ctrl = {}
@@ -74,11 +111,18 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
         metrics["mean_error_Nm"][c] = float(np.mean(e[s]))
         metrics["rmse_full_Nm"][c] = float(np.sqrt(np.mean(e ** 2)))
         metrics["current"][c] = current_shape(t, res.i_cmd[:, 0], T_STEP_S)
-        traces[c] = (t, r, res.meas[:, M_TORQUE].copy(), res.log["t_total_Nm"].copy(), res.log["c0_i_A"].copy())
+        cr = current_creep(t, res.i_cmd[:, 0], T_STEP_S)
+        metrics["current"][c].update({"i_at_2s_A": cr["i_at_creep_start_A"], "i_end_A": cr["i_end_A"]})
+        metrics["current_peak_over_final"][c] = cr["peak_over_final"]
+        metrics["current_creep_A"][c] = cr["creep_A"]
+        metrics["current_creep_time_s"][c] = cr["creep_time_s"]
+        traces[c] = (t, r, res.meas[:, M_TORQUE].copy(), res.log["t_total_Nm"].copy(), res.log["c0_i_A"].copy(),
+                     res.i_cmd[:, 0].copy())
     metrics.update(limits_summary(per_ctrl))
-    metrics.update({"step_Nm": STEP_NM, "t_step_s": T_STEP_S, "settle_s": SETTLE_S, "duration_s": duration_s})
+    metrics.update({"step_Nm": STEP_NM, "t_step_s": T_STEP_S, "settle_s": SETTLE_S, "duration_s": duration_s,
+                    "identified_creep_fraction": models.creep_fraction, "identified_creep_tau_s": models.creep_tau_s})
     _save(traces, out / "step_100s.parquet")
-    _plot(traces, out / "step_100s.png")
+    _plot(traces, metrics, out / "step_100s.png")
     return write_metrics(out, metrics)
 
 
@@ -86,22 +130,35 @@ def _save(traces, path):
     import pandas as pd
 
     frames = []
-    for c, (t, r, y, yt, i) in traces.items():
+    for c, (t, r, y, yt, i, ic) in traces.items():
         k = slice(None, None, SAVE_EVERY)
         frames.append(pd.DataFrame({"controller": c, "t_s": t[k], "ref_Nm": r[k], "torque_meas_Nm": y[k],
-                                    "torque_true_Nm": yt[k], "i_A": i[k]}))
+                                    "torque_true_Nm": yt[k], "i_A": i[k], "i_cmd_A": ic[k]}))
     pd.concat(frames).to_parquet(path, index=False)
 
 
-def _plot(traces, path):
+def _blocks(x, n):
+    """Means over blocks of n samples (the whole-run view), so a noisy trace stays readable."""
+    m = (x.size // n) * n
+    return x[:m].reshape(-1, n).mean(axis=1)
+
+
+def _plot(traces, metrics, path):
     fig, axes = figures.subplots(3, 2, size=(11.0, 7.5))
     for col, zoom in enumerate((None, (0.0, 1.5))):
-        for c, (t, r, y, yt, i) in traces.items():
-            w = slice(None) if zoom is None else (t >= zoom[0]) & (t <= zoom[1])
-            k = 20 if zoom is None else 1
-            axes[0, col].plot(t[w][::k], y[w][::k], lw=0.6, label=c)
-            axes[1, col].plot(t[w][::k], (y - r)[w][::k], lw=0.5, label=c)
-            axes[2, col].plot(t[w][::k], i[w][::k], lw=0.8, label=c)
+        for c, (t, r, y, yt, i, ic) in traces.items():
+            if zoom is None:  # 20 ms block means over the 100 s
+                tt, yy, ee, cc = (_blocks(v, 20) for v in (t, y, y - r, ic))
+            else:
+                w = (t >= zoom[0]) & (t <= zoom[1])
+                tt, yy, ee, cc = t[w], y[w], (y - r)[w], ic[w]
+            axes[0, col].plot(tt, yy, lw=0.6, label=c)
+            axes[1, col].plot(tt, ee, lw=0.5, label=c)
+            lab = c if zoom is not None else (f"{c}: peak/final {metrics['current_peak_over_final'][c]:.2f}, "
+                                              f"creep {1e3 * metrics['current_creep_A'][c]:.0f} mA")
+            front = c == "model-reference-ff"  # paper B's smooth trace over mract's noisy one
+            axes[2, col].plot(tt, cc, lw=1.0 if front else 0.6, alpha=1.0 if front else 0.7, zorder=3 if front else 2,
+                              label=lab)
         t, r = next(iter(traces.values()))[:2]
         w = slice(None) if zoom is None else (t >= zoom[0]) & (t <= zoom[1])
         axes[0, col].plot(t[w], r[w], "k", lw=0.8, label="desired")
@@ -110,8 +167,17 @@ def _plot(traces, path):
             axes[1, col].axhline(y0, color="r", lw=0.5, ls="--")
         axes[0, col].set_ylabel("torque [N m]")
         axes[1, col].set_ylabel("error [N m]")
-        axes[2, col].set_ylabel("current [A]")
+        axes[2, col].set_ylabel("commanded current [A]")
         axes[2, col].set_xlabel("time [s]")
         axes[0, col].legend(loc="lower right")
-        axes[0, col].set_title("100 s" if zoom is None else "first 1.5 s")
+        axes[2, col].legend(loc="upper right")
+        axes[0, col].set_title("100 s (20 ms means)" if zoom is None else "first 1.5 s")
+    # the whole-run current axis shows the creep: from the lowest settled level to the paper-B controller's
+    # surge (mract's short full-current lead at the step is off the scale; the zoom shows it)
+    t = next(iter(traces.values()))[0]
+    late = t >= T_STEP_S + 1.0
+    lo = min(float(np.min(v[5][late])) for v in traces.values())
+    hi = max(float(np.max(v[5][t >= T_STEP_S])) if c == "model-reference-ff" else float(np.max(v[5][late]))
+             for c, v in traces.items())
+    axes[2, 0].set_ylim(lo - 0.15 * (hi - lo), hi + 0.15 * (hi - lo))
     figures.save(fig, path)
