@@ -23,6 +23,7 @@ from mract.design.distributed import InProcess, remote
 import sweep_helpers
 
 HERE = Path(__file__).resolve().parent
+pytestmark = pytest.mark.timeout(300)  # start-up is bounded separately; this bounds the whole module
 START_TIMEOUT_S = 90
 
 

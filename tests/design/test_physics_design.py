@@ -153,3 +153,26 @@ def test_thermal_table_round_trip(ref_spec):
     assert thermal.ThermalNetwork.from_table(net.to_table()) == net
     with pytest.raises(InputError, match="thermal"):
         thermal.ThermalNetwork.from_table({"emissivity": 0.3})
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(r_c=st.floats(0.006, 0.03), turns=st.integers(15, 600), extra=st.floats(0.0, 0.006),
+       current=st.floats(0.05, 3.0))
+def test_circuit_properties_on_random_designs(ref_spec, r_c, turns, extra, current):
+    g = geo.build(ref_spec.geometry, 0.0, r_c, turns)
+    r_i = g.r_c + g.l_a + extra
+    if r_i >= g.r_o - 2e-3:
+        return
+    g = geo.build(ref_spec.geometry, r_i, r_c, turns)
+    p = problem.circuit_params(ref_spec, g)
+    res = magnetics.solve(p, turns, current)
+    assert res.flux_core_Wb > res.flux_pack_Wb > 0  # the core carries the pack flux plus leakage
+    assert res.b_min_T <= res.b_mean_T <= res.b_max_T + 1e-12
+    assert np.all(np.diff(res.ring_b_T) <= 1e-12)  # the field falls outwards (yoke drop)
+    more = magnetics.solve(p, turns, current * 1.2)
+    assert more.b_mean_T > res.b_mean_T
+    slow = magnetics.solve(p, turns, current, compiled=False)
+    assert slow.flux_core_Wb == pytest.approx(res.flux_core_Wb, rel=1e-12)

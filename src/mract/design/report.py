@@ -13,7 +13,6 @@ simulator's coil-heating model; a [design] table records the design point.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -129,6 +128,9 @@ def design_metrics(res: OptimizationResult, fit: FieldFit, fea_cmp: dict | None)
         "resistance_20C_ohm": g.resistance_20C_ohm, "inductance_H": ev.inductance_H,
         "time_constant_s": ev.time_constant_s, "mass_kg": g.mass_kg, "rotor_inertia_kg_m2": g.rotor_inertia_kg_m2,
         "leakage_fraction": c.leakage_fraction,
+        # saturation margins: how far the fluid and core fields stay below their limits (1 = no field)
+        "fluid_saturation_margin": 1.0 - c.b_max_T / res.spec.constraints.fluid_B_max_T,
+        "core_saturation_margin": 1.0 - c.b_core_T / res.spec.constraints.core_B_max_T,
         "constraints_satisfied": bool(ev.feasible),
         "worst_constraint": max(ev.constraints.values()),
         "geometric_equality_residual_mm": (g.r_i - g.r_c - g.l_a) * MM,
@@ -228,6 +230,7 @@ def plot_fea(cmp: dict, model: fea.MagnetostaticModel, path: Path) -> None:
     g = model.geometry
     b.set_xlim(0, g.r_h * MM * 1.15)
     b.set_ylim(0, (g.h_c / 2 + g.t_y) * MM * 1.6)
+    b.set_aspect("equal")
     b.set_xlabel("r [mm]")
     b.set_ylabel("z [mm] (mid-plane at 0)")
     b.set_title(f"|B| at the design current {cmp['design_current_A']:.2f} A")
@@ -346,10 +349,6 @@ def write_outputs(out: Path, spec: DesignSpec, res: OptimizationResult, pareto_r
         plot_fea(fea_cmp, fea_model, out / "fea_check.png")
     (out / "report.md").write_text(report_text(spec, metrics, res))
     return metrics
-
-
-def is_finite_metrics(metrics: dict) -> bool:
-    return all(not isinstance(v, float) or math.isfinite(v) for v in metrics.values())
 
 
 def run_design(spec: DesignSpec, out: Path, executor=None, pareto: bool = True, check_fea: bool = True,
