@@ -27,7 +27,7 @@ from mract.sim.layout import (
     CP_ILIM, CP_KB, CP_KYIELD, CP_L, CP_LIN_C, CP_P_SPAN, CP_R, CP_DECAY_COIL, CP_DECAY_EDDY, CP_DECAY_FLUID, CP_GAIN_OVER_BSAT, CP_INV_R, CP_VMAX,
     CS_B, CS_B_FAST, CS_B_SLOW, CS_GAP, CS_I, CS_IEFF, CS_INTEG, CS_MODE, CS_TAU, CS_TM, CS_TORQUE, CS_VCOIL, CS_XPREV, CS_Z,
     FLUID_LINEAR, GP_BACKLASH, GP_BETA, GP_DT, GP_ENC_RES, GP_GRAV, GP_J, GP_KD, GP_MODE, GP_NCLUTCH,
-    GP_STEPS_PER_TICK, GP_TSENS_DECAY, GS_Q, GS_QD, GS_QIN, GS_T, GS_TSENS, HYST_BOUC_WEN, HYST_PREISACH,
+    GP_STEPS_PER_TICK, GP_TSENS_DECAY, GS_DECAY_D, GS_DECAY_E, GS_Q, GS_QD, GS_QIN, GS_T, GS_TSENS, HYST_BOUC_WEN, HYST_PREISACH,
     LOG_CLUTCH, LOG_GLOBAL, M_HALL0, M_I0, M_Q, M_QD_TRUE, M_TORQUE, MODE_FREE, MODE_LOCKED, MODE_PRESCRIBED, N_HALL0,
     N_TORQUE,
 )
@@ -191,7 +191,13 @@ def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
         # two speeds can be reached within the step, and only then is the exact time solved for
         if d > 0.0:
             v_inf = f / d
-            e = math.exp(-d * remaining / j)
+            if remaining == dt and d == gs[GS_DECAY_D]:
+                e = gs[GS_DECAY_E]
+            else:
+                e = math.exp(-d * remaining / j)
+                if remaining == dt:
+                    gs[GS_DECAY_D] = d
+                    gs[GS_DECAY_E] = e
             v_end = v_inf + (v - v_inf) * e
         else:
             v_end = v + f / j * remaining

@@ -31,7 +31,8 @@ MODE_FREE, MODE_LOCKED, MODE_PRESCRIBED = 0, 1, 2
 
 # global state: gs[GS_*]
 GS_T, GS_Q, GS_QD, GS_QIN, GS_TSENS = 0, 1, 2, 3, 4
-N_GS = 5
+GS_DECAY_D, GS_DECAY_E = 5, 6  # exp(-D dt / J) of the last full step, reused while D is unchanged
+N_GS = 7
 
 # measurements at each controller tick: meas[tick, M_*]
 M_Q, M_HALL0, M_HALL1, M_TORQUE, M_I0, M_I1, M_QD_TRUE = 0, 1, 2, 3, 4, 5, 6
