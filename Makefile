@@ -21,6 +21,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/sim_throughput.py
+	$(PY) benchmarks/design_throughput.py
 
 clean:
 	rm -rf $(VENV) reports build src/*.egg-info

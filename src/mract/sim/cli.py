@@ -60,7 +60,8 @@ def simulate_command(
     seed: Optional[int] = typer.Option(None, "--seed", help="noise seed (default: config sim.seed)"),
     log_every: Optional[int] = typer.Option(None, "--log-every", help="log one plant step in N (default: one per control tick)"),
 ):
-    """Simulate an actuator open loop; writes simulation.parquet, metrics.json and simulation.png."""
+    """Simulate an actuator open loop; writes simulation.parquet, metrics.json and simulation.png
+    (and thermal.parquet for a config with a [thermal] table)."""
     from mract import config as cfg
     from mract.experiments.registry import write_metrics
     from mract.report import figures
@@ -96,6 +97,13 @@ def simulate_command(
         "max_coil_voltage_V": float(max(np.max(np.abs(log[f"c{k}_v_coil_V"])) for k in range(n))),
         "max_field_T": float(max(np.max(np.abs(log[f"c{k}_B_T"])) for k in range(n))),
     }
+    if "thermal" in res.extra:  # configs from `mract design` carry their thermal network
+        import pandas as pd
+
+        temps = res.extra["thermal"]
+        pd.DataFrame(temps).to_parquet(out / "thermal.parquet", index=False)
+        metrics["final_coil_temp_C"] = float(max(temps[f"c{k}_coil_C"][-1] for k in range(n)))
+        metrics["final_fluid_temp_C"] = float(max(temps[f"c{k}_fluid_C"][-1] for k in range(n)))
     write_metrics(out, metrics)
     fig, axes = figures.subplots(3, 1, size=(8.0, 6.5), sharex=True)
     t = log["t_s"]

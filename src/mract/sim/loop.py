@@ -19,7 +19,9 @@ from mract.config import Actuator
 from mract.errors import InputError
 from mract.sim import kernels
 from mract.sim import layout as L
-from mract.sim.plant import PlantArrays, build, set_initial
+from mract.sim.plant import build, set_initial
+from mract.sim.thermal_tracking import UPDATE_S as THERMAL_UPDATE_S
+from mract.sim.thermal_tracking import ThermalTracker
 
 RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 
@@ -90,7 +92,8 @@ def _per_tick(value, t_tick, width, name):
 
 def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None, t_ext=None, motion=None,
              controller=None, q0: float = 0.0, qd0: float = 0.0, log_every: int | None = None,
-             seed: int | None = None, progress: Callable[[int, int], None] | None = None) -> SimResult:
+             seed: int | None = None, thermal: bool | None = None,
+             progress: Callable[[int, int], None] | None = None) -> SimResult:
     """Simulate the actuator for `duration_s`.
 
     currents: clutch current commands in A, (i0, i1) constants or f(t_tick) -> (n, 2); open loop only.
@@ -99,6 +102,9 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
     motion: imposed joint motion for mechanics.mode = "prescribed", f(t_plant) -> (q, qd).
     controller: a CompiledController, or a Python object with step(t, meas) -> (i0, i1, motor_rpm).
     log_every: log one plant step in this many (default: one row per controller tick).
+    thermal: track coil heating and fluid derating (`sim.thermal_tracking`); default on when the
+      config has a [thermal] table (as `mract design` writes), and then result.extra["thermal"] has
+      the node temperatures every 0.1 s.
     """
     if not (duration_s > 0 and math.isfinite(duration_s)):
         raise InputError("duration", duration_s, "a positive number of seconds")
@@ -143,15 +149,30 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
     if act.mechanics.mode == "prescribed":
         plant.gs[L.GS_Q], plant.gs[L.GS_QD] = q_imp[0], v_imp[0]
 
+    if thermal is None:
+        thermal = "thermal" in act.extra
+    if thermal and "thermal" not in act.extra:
+        raise InputError("thermal", True, "a config with a [thermal] table (written by `mract design`)")
+    tracker = ThermalTracker(act, plant) if thermal else None
+    update_ticks = max(1, int(round(THERMAL_UPDATE_S / (dt * m))))
+
+    def after(tick_end: int, n: int) -> None:
+        """Between kernel chunks: advance the thermal network over the chunk just run."""
+        if tracker is not None:
+            samples = meas[tick_end - n:tick_end, L.M_I0:L.M_I0 + act.clutch.count]
+            tracker.update(plant, samples, tick_end * dt * m, n * dt * m)
+
     args = (plant.gp, plant.gs, plant.cp, plant.cs, plant.p_ups, plant.p_downs, plant.p_w,
             plant.p_state0, plant.p_state1, i_cmd, motor_cmd, text, q_imp, v_imp, noise, meas)
     dummy = np.zeros(1)
     dummy_ref = np.zeros(n_ticks)
     if isinstance(controller, CompiledController):
         ref = _per_tick(controller.reference, t_tick, 1, "reference")
-        _run_chunked(args, n_ticks, log, log_every, controller.kind, controller.params, controller.state, ref, progress)
+        _run_chunked(args, n_ticks, log, log_every, controller.kind, controller.params, controller.state, ref,
+                     progress, after, update_ticks if tracker else 20000)
     elif controller is None:
-        _run_chunked(args, n_ticks, log, log_every, 0, dummy, dummy, dummy_ref, progress)
+        _run_chunked(args, n_ticks, log, log_every, 0, dummy, dummy, dummy_ref, progress, after,
+                     update_ticks if tracker else 20000)
     else:
         if hasattr(controller, "reset"):
             controller.reset()
@@ -163,16 +184,20 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
             i_cmd[tick, 0], i_cmd[tick, 1], motor_cmd[tick] = i0, i1, w_rpm * RPM
             rpm[tick] = w_rpm
             kernels.run_ticks(*args, tick, 1, log, log_every, 2, dummy, dummy, dummy_ref)
+            if tracker is not None and (tick + 1) % update_ticks == 0:
+                after(tick + 1, update_ticks)
             if progress is not None and tick % 1000 == 0:
                 progress(tick, n_ticks)
     rpm = motor_cmd / RPM
     cols = {name: log[:, j] for j, name in enumerate(L.log_columns())}
-    return SimResult(act, dt, dt * m, log_every, cols, t_tick, meas, i_cmd, rpm)
+    extra = {"thermal": tracker.table()} if tracker is not None else {}
+    return SimResult(act, dt, dt * m, log_every, cols, t_tick, meas, i_cmd, rpm, extra)
 
 
-def _run_chunked(args, n_ticks, log, log_every, kind, p, s, ref, progress, chunk: int = 20000):
+def _run_chunked(args, n_ticks, log, log_every, kind, p, s, ref, progress, after, chunk):
     for start in range(0, n_ticks, chunk):
         n = min(chunk, n_ticks - start)
         kernels.run_ticks(*args, start, n, log, log_every, kind, p, s, ref)
+        after(start + n, n)
         if progress is not None:
             progress(start + n, n_ticks)

@@ -1,0 +1,50 @@
+"""Coil heating and fluid derating on a config with a [thermal] table (as `mract design` writes)."""
+
+import numpy as np
+import pytest
+
+from mract import config
+from mract.errors import InputError
+from mract.physics import fluid, thermal
+from mract.sim.loop import simulate
+from mract.sim.plant import static_torque
+
+NETWORK = {  # a [thermal] table of the shape `mract design` writes (values from a design run)
+    "g_coil_mantle_W_per_K": 0.75, "g_coil_cap_W_per_K": 0.26, "g_cap_mantle_W_per_K": 11.1,
+    "area_mantle_m2": 0.0216, "area_cap_m2": 0.0132, "convection_W_per_m2K": 6.0, "emissivity": 0.3,
+    "ambient_C": 25.0, "c_coil_J_per_K": 16.6, "c_mantle_J_per_K": 60.0, "c_cap_J_per_K": 80.0,
+    "resistance_20C_ohm": 3.0, "temp_coeff_per_K": 0.00393,
+}
+
+
+@pytest.fixture(scope="module")
+def hot_mra():
+    data = config.to_dict(config.load("mra-150"))
+    data["thermal"] = dict(NETWORK)
+    data["field"] = {**data["field"], "hysteresis": "none", "creep_fraction": 0.0}
+    return config.from_dict(data)
+
+
+def test_coil_heats_and_torque_derates(hot_mra):
+    res = simulate(hot_mra, 300.0, currents=(2.0, 0.0))
+    temps = res.extra["thermal"]
+    coil, fluid_c = temps["c0_coil_C"], temps["c0_fluid_C"]
+    assert coil[0] == pytest.approx(25.0) and np.all(np.diff(coil) > 0) and np.all(np.diff(fluid_c) > 0)
+    # against the same network integrated directly at the steady current
+    net = thermal.ThermalNetwork.from_table(NETWORK)
+    t = np.full(3, 25.0)
+    for _ in range(len(coil) - 1):
+        t = thermal.step(net, t, 2.0, 0.1)
+    assert coil[-1] == pytest.approx(t[0], abs=0.5)
+    # the yield torque at the end is the cold torque derated at the fluid node's temperature
+    expected = (static_torque(hot_mra, 2.0) - hot_mra.clutch.drag_torque_Nm) * fluid.yield_derating(fluid_c[-1])
+    assert res.log["c0_t_m_Nm"][-1] - hot_mra.clutch.drag_torque_Nm == pytest.approx(expected, rel=1e-3)
+    assert fluid_c[-1] > 40.0 and res.log["c0_t_m_Nm"][-1] < 0.98 * static_torque(hot_mra, 2.0)
+
+
+def test_no_current_no_heating_and_explicit_switch(hot_mra, mra):
+    res = simulate(hot_mra, 5.0, currents=(0.0, 0.0))
+    assert np.allclose(res.extra["thermal"]["c0_coil_C"], 25.0)
+    assert "thermal" not in simulate(hot_mra, 0.5, currents=(1.0, 0.0), thermal=False).extra
+    with pytest.raises(InputError, match="thermal"):
+        simulate(mra, 0.5, thermal=True)
