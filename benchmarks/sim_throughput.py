@@ -183,7 +183,7 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds for mract")
     ap.add_argument("--peer-duration", type=float, default=2.0,
                     help="simulated seconds for solve_ivp (its cost is linear in time; scaled to --duration)")
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=10, help="mract runs; the fastest counts (timer noise)")
     args = ap.parse_args()
     act = config.load("antagonistic-joint")
 

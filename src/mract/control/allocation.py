@@ -5,7 +5,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def allocate_antagonistic(torque, torque_per_a, bias_a, deadband_nm, i_max):
     """Split a signed torque over the CCW (+) and CW (-) clutch currents; returns (i_pos, i_neg).
 

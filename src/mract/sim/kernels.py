@@ -20,15 +20,16 @@ from numba import njit
 
 from mract.control.allocation import allocate_antagonistic
 from mract.physics.fluid import MRF132DG_B_MAX_T
-from mract.physics.hysteresis import bouc_wen_step, preisach_step
+from mract.physics.hysteresis import bouc_wen_step
 from mract.sim.layout import (
-    CP_ALPHA, CP_AMP_KI, CP_CREEP_FRAC, CP_DECAY_CREEP, CP_AMP_KP, CP_BSAT, CP_BW_A, CP_BW_BETA, CP_BW_GAMMA, CP_BW_N, CP_DIR,
-    CP_DRAG, CP_FLUID, CP_GAIN, CP_HALL_BITS, CP_HALL_GAIN, CP_HALL_OFFSET, CP_HALL_RANGE, CP_HYST,
-    CP_ILIM, CP_KB, CP_KYIELD, CP_L, CP_LIN_C, CP_P_SPAN, CP_R, CP_DECAY_COIL, CP_DECAY_EDDY, CP_DECAY_FLUID, CP_GAIN_OVER_BSAT, CP_INV_R, CP_VMAX,
-    CS_B, CS_B_FAST, CS_B_SLOW, CS_GAP, CS_I, CS_IEFF, CS_INTEG, CS_MODE, CS_TAU, CS_TM, CS_TORQUE, CS_VCOIL, CS_XPREV, CS_Z,
-    FLUID_LINEAR, GP_BACKLASH, GP_BETA, GP_DT, GP_ENC_RES, GP_GRAV, GP_J, GP_KD, GP_MODE, GP_NCLUTCH,
-    GP_STEPS_PER_TICK, GP_TSENS_DECAY, GS_DECAY_D, GS_DECAY_E, GS_Q, GS_QD, GS_QIN, GS_T, GS_TSENS, HYST_BOUC_WEN, HYST_PREISACH,
-    LOG_CLUTCH, LOG_GLOBAL, M_HALL0, M_I0, M_Q, M_QD_TRUE, M_TORQUE, MODE_FREE, MODE_LOCKED, MODE_PRESCRIBED, N_HALL0,
+    CP_ALPHA, CP_AMP_KI, CP_AMP_KP, CP_BSAT, CP_CREEP_FRAC, CP_DECAY_COIL, CP_DECAY_CREEP,
+    CP_DECAY_EDDY, CP_DECAY_FLUID, CP_DIR, CP_DRAG, CP_FLUID, CP_GAIN_OVER_BSAT, CP_HALL_BITS,
+    CP_HALL_GAIN, CP_HALL_OFFSET, CP_HALL_RANGE, CP_ILIM, CP_INV_R, CP_KB, CP_KYIELD, CP_LIN_C,
+    CP_P_SPAN, CP_VMAX, CS_B, CS_B_FAST, CS_B_SLOW, CS_GAP, CS_I, CS_IEFF, CS_INTEG, CS_MODE,
+    CS_TAU, CS_TM, CS_TORQUE, CS_VCOIL, CS_XPREV, CS_Z, FLUID_LINEAR, GP_BACKLASH, GP_BETA, GP_DT,
+    GP_ENC_RES, GP_GRAV, GP_J, GP_KD, GP_MODE, GP_NCLUTCH, GP_STEPS_PER_TICK, GP_TSENS_DECAY,
+    GS_DECAY_D, GS_DECAY_E, GS_INV_D, GS_Q, GS_QD, GS_QIN, GS_T, GS_TSENS, LOG_CLUTCH, LOG_GLOBAL,
+    MODE_FREE, MODE_LOCKED, MODE_PRESCRIBED, M_HALL0, M_I0, M_Q, M_QD_TRUE, M_TORQUE, N_HALL0,
     N_TORQUE,
 )
 
@@ -48,7 +49,7 @@ def _yield_stress(b: float, model: float, lin_c: float) -> float:
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def field_chain_step(cp, cs, k, i_cmd, dt, p_ups, p_downs, p_w, p_state):
+def field_chain_step(cp, cs, k, i_cmd, dt, preisach, bouc_wen):
     """Amplifier -> coil -> hysteresis -> saturation -> eddy lag -> fluid lag -> T_m for one clutch.
 
     Current amplifier: PI with pole-zero cancellation (Kp = 2 pi f L, Ki = 2 pi f R), output clamped
@@ -70,16 +71,23 @@ def field_chain_step(cp, cs, k, i_cmd, dt, p_ups, p_downs, p_w, p_state):
     cs[k, CS_I] = i_new
     cs[k, CS_VCOIL] = v
 
-    hyst = cp[k, CP_HYST]
-    if hyst == HYST_BOUC_WEN:
-        cs[k, CS_Z] = bouc_wen_step(cs[k, CS_Z], i_new - cs[k, CS_XPREV], cp[k, CP_BW_A], cp[k, CP_BW_BETA],
-                                 cp[k, CP_BW_GAMMA], cp[k, CP_BW_N])
+    # The hysteresis model is chosen by the argument types (None or an array): numba compiles one
+    # kernel per model and drops the others' code, which would otherwise slow every step.
+    i_eff = i_new
+    if bouc_wen is not None:
+        cs[k, CS_Z] = bouc_wen_step(cs[k, CS_Z], i_new - cs[k, CS_XPREV], bouc_wen[0], bouc_wen[1],
+                                    bouc_wen[2], bouc_wen[3])
         i_eff = i_new - (1.0 - cp[k, CP_ALPHA]) * cs[k, CS_Z]
-    elif hyst == HYST_PREISACH:
-        p = preisach_step(p_state, i_new, p_ups, p_downs, p_w, cp[k, CP_P_SPAN])
-        i_eff = cp[k, CP_ALPHA] * i_new + (1.0 - cp[k, CP_ALPHA]) * p
-    else:
-        i_eff = i_new
+    if preisach is not None:
+        # rows: up thresholds, down thresholds, weights, relay states of clutch 0, of clutch 1
+        out = 0.0
+        for r in range(preisach.shape[1]):
+            if i_new >= preisach[0, r]:
+                preisach[3 + k, r] = 1.0
+            elif i_new <= preisach[1, r]:
+                preisach[3 + k, r] = -1.0
+            out += preisach[2, r] * preisach[3 + k, r]
+        i_eff = cp[k, CP_ALPHA] * i_new + (1.0 - cp[k, CP_ALPHA]) * out * cp[k, CP_P_SPAN]
     cs[k, CS_XPREV] = i_new
     cs[k, CS_IEFF] = i_eff
 
@@ -190,14 +198,17 @@ def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
         # where the speed ends if nothing happens; only a clutch whose input speed lies between the
         # two speeds can be reached within the step, and only then is the exact time solved for
         if d > 0.0:
-            v_inf = f / d
             if remaining == dt and d == gs[GS_DECAY_D]:
                 e = gs[GS_DECAY_E]
+                inv_d = gs[GS_INV_D]
             else:
                 e = math.exp(-d * remaining / j)
+                inv_d = 1.0 / d
                 if remaining == dt:
                     gs[GS_DECAY_D] = d
                     gs[GS_DECAY_E] = e
+                    gs[GS_INV_D] = inv_d
+            v_inf = f * inv_d
             v_end = v_inf + (v - v_inf) * e
         else:
             v_end = v + f / j * remaining
@@ -214,7 +225,7 @@ def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
                     k_hit = k
         if k_hit < 0:
             if d > 0.0:
-                q += v_inf * remaining + (v - v_inf) * (j / d) * (1.0 - e)
+                q += v_inf * remaining + (v - v_inf) * j * inv_d * (1.0 - e)
             else:
                 q += v * remaining + 0.5 * f / j * remaining * remaining
             v = v_end
@@ -274,13 +285,13 @@ def kinematic_clutch_torque(gp, gs, cp, cs, k, v, dt):
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
 def plant_step(gp, gs, cp, cs, i_cmd0, i_cmd1, motor_speed, t_ext, q_imp, v_imp,
-               p_ups, p_downs, p_w, p_state0, p_state1):
+               preisach, bouc_wen):
     """One plant step of length gp[GP_DT]: field chains of every clutch, then the mechanics."""
     dt = gp[GP_DT]
     n_clutch = int(gp[GP_NCLUTCH])
-    field_chain_step(cp, cs, 0, i_cmd0, dt, p_ups, p_downs, p_w, p_state0)
+    field_chain_step(cp, cs, 0, i_cmd0, dt, preisach, bouc_wen)
     if n_clutch > 1:
-        field_chain_step(cp, cs, 1, i_cmd1, dt, p_ups, p_downs, p_w, p_state1)
+        field_chain_step(cp, cs, 1, i_cmd1, dt, preisach, bouc_wen)
     gs[GS_QIN] = gp[GP_BETA] * motor_speed
     mode = gp[GP_MODE]
     if mode == MODE_FREE:
@@ -302,48 +313,51 @@ def plant_step(gp, gs, cp, cs, i_cmd0, i_cmd1, motor_speed, t_ext, q_imp, v_imp,
     return total
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
-def measure(gp, gs, cp, cs, noise_row, out):
-    """Sensor readings at a controller tick: encoder, Hall sensors (ADC), torque sensor, current monitor."""
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def measure(gp, gs, cp, cs, noise, meas, tick):
+    """Sensor readings into meas[tick]: encoder, Hall sensors (ADC), torque sensor, current monitor.
+
+    Rows are indexed here rather than passed as views: a view per tick costs reference counting.
+    """
     res = gp[GP_ENC_RES]
-    out[M_Q] = math.floor(gs[GS_Q] / res + 0.5) * res
-    out[M_QD_TRUE] = gs[GS_QD]
+    meas[tick, M_Q] = math.floor(gs[GS_Q] / res + 0.5) * res
+    meas[tick, M_QD_TRUE] = gs[GS_QD]
     n_clutch = int(gp[GP_NCLUTCH])
     for k in range(2):
         if k < n_clutch and cp[k, CP_HALL_GAIN] > 0.0:
-            volts = cp[k, CP_HALL_GAIN] * cs[k, CS_B] + cp[k, CP_HALL_OFFSET] + noise_row[N_HALL0 + k]
+            volts = cp[k, CP_HALL_GAIN] * cs[k, CS_B] + cp[k, CP_HALL_OFFSET] + noise[tick, N_HALL0 + k]
             full = cp[k, CP_HALL_RANGE]
             levels = 2.0 ** cp[k, CP_HALL_BITS] - 1.0
             volts = min(max(volts, 0.0), full)
-            out[M_HALL0 + k] = math.floor(volts / full * levels + 0.5) * full / levels
+            meas[tick, M_HALL0 + k] = math.floor(volts / full * levels + 0.5) * full / levels
         else:
-            out[M_HALL0 + k] = 0.0
-        out[M_I0 + k] = cs[k, CS_I] if k < n_clutch else 0.0
-    out[M_TORQUE] = gs[GS_TSENS] + noise_row[N_TORQUE]
+            meas[tick, M_HALL0 + k] = 0.0
+        meas[tick, M_I0 + k] = cs[k, CS_I] if k < n_clutch else 0.0
+    meas[tick, M_TORQUE] = gs[GS_TSENS] + noise[tick, N_TORQUE]
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _log_row(gs, cs, n_clutch, i_cmd0, i_cmd1, t_ext, total, row):
-    row[0] = gs[GS_T]
-    row[1] = gs[GS_Q]
-    row[2] = gs[GS_QD]
-    row[3] = gs[GS_QIN]
-    row[4] = t_ext
-    row[5] = total
+def _log_row(gs, cs, n_clutch, i_cmd0, i_cmd1, t_ext, total, log, i):
+    log[i, 0] = gs[GS_T]
+    log[i, 1] = gs[GS_Q]
+    log[i, 2] = gs[GS_QD]
+    log[i, 3] = gs[GS_QIN]
+    log[i, 4] = t_ext
+    log[i, 5] = total
     for k in range(n_clutch):
         base = N_LOG_GLOBAL + k * N_LOG_CLUTCH
-        row[base + 0] = i_cmd0 if k == 0 else i_cmd1
-        row[base + 1] = cs[k, CS_I]
-        row[base + 2] = cs[k, CS_VCOIL]
-        row[base + 3] = cs[k, CS_B]
-        row[base + 4] = cs[k, CS_TAU]
-        row[base + 5] = cs[k, CS_TM]
-        row[base + 6] = cs[k, CS_TORQUE]
-        row[base + 7] = cs[k, CS_MODE]
+        log[i, base + 0] = i_cmd0 if k == 0 else i_cmd1
+        log[i, base + 1] = cs[k, CS_I]
+        log[i, base + 2] = cs[k, CS_VCOIL]
+        log[i, base + 3] = cs[k, CS_B]
+        log[i, base + 4] = cs[k, CS_TAU]
+        log[i, base + 5] = cs[k, CS_TM]
+        log[i, base + 6] = cs[k, CS_TORQUE]
+        log[i, base + 7] = cs[k, CS_MODE]
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def run_ticks(gp, gs, cp, cs, p_ups, p_downs, p_w, p_state0, p_state1,
+def run_ticks(gp, gs, cp, cs, preisach, bouc_wen,
               i_cmd, motor_cmd, t_ext, q_imp, v_imp, noise, meas,
               tick0, n_ticks, log, log_every, ctrl_kind, ctrl_p, ctrl_s, ctrl_ref):
     """Run controller ticks tick0 .. tick0 + n_ticks - 1 with their plant steps.
@@ -358,20 +372,25 @@ def run_ticks(gp, gs, cp, cs, p_ups, p_downs, p_w, p_state0, p_state1,
     m = int(gp[GP_STEPS_PER_TICK])
     n_clutch = int(gp[GP_NCLUTCH])
     imposed = 1 if gp[GP_MODE] == MODE_PRESCRIBED else 0  # q_imp/v_imp are length 1 otherwise
+    # next plant step to log and its row; a counter, not step % log_every (an integer division per step)
+    next_log = ((tick0 * m + log_every - 1) // log_every) * log_every
+    row = next_log // log_every
     for tick in range(tick0, tick0 + n_ticks):
         if ctrl_kind != 2:  # kind 2: the caller already measured (Python controller path)
-            measure(gp, gs, cp, cs, noise[tick], meas[tick])
+            measure(gp, gs, cp, cs, noise, meas, tick)
         if ctrl_kind == 1:
-            antagonistic_velocity_tick(ctrl_p, ctrl_s, meas[tick], ctrl_ref[tick], i_cmd[tick], motor_cmd, tick)
+            antagonistic_velocity_tick(ctrl_p, ctrl_s, meas, tick, ctrl_ref[tick], i_cmd, motor_cmd)
         c0 = i_cmd[tick, 0]
         c1 = i_cmd[tick, 1]
         w = motor_cmd[tick]
         for sub in range(m):
             step = tick * m + sub
             total = plant_step(gp, gs, cp, cs, c0, c1, w, t_ext[step], q_imp[step * imposed], v_imp[step * imposed],
-                               p_ups, p_downs, p_w, p_state0, p_state1)
-            if step % log_every == 0:
-                _log_row(gs, cs, n_clutch, c0, c1, t_ext[step], total, log[step // log_every])
+                               preisach, bouc_wen)
+            if step == next_log:
+                _log_row(gs, cs, n_clutch, c0, c1, t_ext[step], total, log, row)
+                next_log += log_every
+                row += 1
 
 
 # --- compiled controller: antagonistic joint velocity tracking (paper C experiments) ---------------
@@ -384,8 +403,8 @@ CVS_Q_PREV, CVS_VEL, CVS_INT, CVS_STARTED = range(4)
 N_CVS = 4
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
-def antagonistic_velocity_tick(p, s, meas, v_ref, i_out, motor_cmd, tick):
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def antagonistic_velocity_tick(p, s, meas, tick, v_ref, i_cmd, motor_cmd):
     """PI on the encoder velocity -> signed torque -> antagonistic allocation (bias + deadband).
 
     Velocity: backward difference of the 17-bit encoder through a first-order filter. The positive
@@ -393,7 +412,7 @@ def antagonistic_velocity_tick(p, s, meas, v_ref, i_out, motor_cmd, tick):
     bias current. The motor runs at the speed the safety layer allows (held in p[CV_MOTOR_SPEED]).
     """
     dt = p[CV_DT]
-    q = meas[M_Q]
+    q = meas[tick, M_Q]
     if s[CVS_STARTED] == 0.0:
         s[CVS_Q_PREV] = q
         s[CVS_STARTED] = 1.0
@@ -407,6 +426,6 @@ def antagonistic_velocity_tick(p, s, meas, v_ref, i_out, motor_cmd, tick):
     s[CVS_INT] = min(max(s[CVS_INT], -lim), lim)
     torque = p[CV_KP] * err + s[CVS_INT] + p[CV_KD_FF] * v_ref
     i_pos, i_neg = allocate_antagonistic(torque, p[CV_TORQUE_PER_A], p[CV_BIAS_A], p[CV_DEADBAND_NM], p[CV_I_MAX])
-    i_out[0] = i_pos
-    i_out[1] = i_neg
+    i_cmd[tick, 0] = i_pos
+    i_cmd[tick, 1] = i_neg
     motor_cmd[tick] = p[CV_MOTOR_SPEED]

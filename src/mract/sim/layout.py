@@ -4,18 +4,16 @@ Numba treats module-level integers as compile-time constants, so the kernel read
 """
 
 # per-clutch parameters: cp[k, CP_*]
-CP_R, CP_L, CP_VMAX, CP_ILIM, CP_AMP_KP, CP_AMP_KI = 0, 1, 2, 3, 4, 5
-CP_GAIN, CP_BSAT, CP_TAU_EDDY, CP_HYST = 6, 7, 8, 9
-CP_ALPHA, CP_BW_A, CP_BW_BETA, CP_BW_GAMMA, CP_BW_N, CP_P_SPAN = 10, 11, 12, 13, 14, 15
-CP_TAU_FLUID, CP_KYIELD, CP_KB, CP_DRAG, CP_DIR, CP_FLUID, CP_LIN_C = 16, 17, 18, 19, 20, 21, 22
-CP_HALL_GAIN, CP_HALL_OFFSET, CP_HALL_BITS, CP_HALL_RANGE = 23, 24, 25, 26
-# per-step decay factors exp(-dt/tau) of the exact first-order updates, precomputed for speed
-CP_DECAY_COIL, CP_DECAY_EDDY, CP_DECAY_FLUID = 27, 28, 29
-CP_GAIN_OVER_BSAT, CP_INV_R = 30, 31  # precomputed to keep divisions out of the hot loop
-CP_CREEP_FRAC, CP_DECAY_CREEP = 32, 33
-N_CP = 34
+CP_VMAX, CP_ILIM, CP_AMP_KP, CP_AMP_KI, CP_INV_R, CP_DECAY_COIL = 0, 1, 2, 3, 4, 5
+CP_BSAT, CP_GAIN_OVER_BSAT, CP_ALPHA, CP_P_SPAN = 6, 7, 8, 9
+CP_DECAY_EDDY, CP_CREEP_FRAC, CP_DECAY_CREEP, CP_DECAY_FLUID = 10, 11, 12, 13
+CP_KYIELD, CP_KB, CP_DRAG, CP_DIR, CP_FLUID, CP_LIN_C = 14, 15, 16, 17, 18, 19
+CP_HALL_GAIN, CP_HALL_OFFSET, CP_HALL_BITS, CP_HALL_RANGE = 20, 21, 22, 23
+N_CP = 24
+# decay factors are exp(-dt/tau) of the exact first-order updates, precomputed (as are 1/R and
+# gain/B_sat) to keep exponentials and divisions out of the hot loop; the hysteresis model's own
+# parameters travel in separate arrays (PlantArrays.bouc_wen / .preisach)
 
-HYST_NONE, HYST_BOUC_WEN, HYST_PREISACH = 0, 1, 2
 FLUID_MRF132DG, FLUID_LINEAR = 0, 1
 
 # per-clutch state: cs[k, CS_*]
@@ -31,8 +29,8 @@ MODE_FREE, MODE_LOCKED, MODE_PRESCRIBED = 0, 1, 2
 
 # global state: gs[GS_*]
 GS_T, GS_Q, GS_QD, GS_QIN, GS_TSENS = 0, 1, 2, 3, 4
-GS_DECAY_D, GS_DECAY_E = 5, 6  # exp(-D dt / J) of the last full step, reused while D is unchanged
-N_GS = 7
+GS_DECAY_D, GS_DECAY_E, GS_INV_D = 5, 6, 7  # exp(-D dt / J) and 1/D of the last full step, reused
+N_GS = 8                                          # while the slipping set (so D) is unchanged
 
 # measurements at each controller tick: meas[tick, M_*]
 M_Q, M_HALL0, M_HALL1, M_TORQUE, M_I0, M_I1, M_QD_TRUE = 0, 1, 2, 3, 4, 5, 6

@@ -162,8 +162,8 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
             samples = meas[tick_end - n:tick_end, L.M_I0:L.M_I0 + act.clutch.count]
             tracker.update(plant, samples, tick_end * dt * m, n * dt * m)
 
-    args = (plant.gp, plant.gs, plant.cp, plant.cs, plant.p_ups, plant.p_downs, plant.p_w,
-            plant.p_state0, plant.p_state1, i_cmd, motor_cmd, text, q_imp, v_imp, noise, meas)
+    args = (plant.gp, plant.gs, plant.cp, plant.cs, plant.preisach, plant.bouc_wen,
+            i_cmd, motor_cmd, text, q_imp, v_imp, noise, meas)
     dummy = np.zeros(1)
     dummy_ref = np.zeros(n_ticks)
     if isinstance(controller, CompiledController):
@@ -177,7 +177,7 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
         if hasattr(controller, "reset"):
             controller.reset()
         for tick in range(n_ticks):
-            kernels.measure(plant.gp, plant.gs, plant.cp, plant.cs, noise[tick], meas[tick])
+            kernels.measure(plant.gp, plant.gs, plant.cp, plant.cs, noise, meas, tick)
             i0, i1, w_rpm = controller.step(float(t_tick[tick]), meas[tick])
             if abs(w_rpm) > act.motor.speed_limit_rpm * (1 + 1e-12):
                 raise InputError("controller motor_rpm", w_rpm, f"|speed| <= {act.motor.speed_limit_rpm:g}")

@@ -17,7 +17,6 @@ from mract.physics import fluid
 from mract.physics.hysteresis import preisach_grid
 from mract.sim import layout as L
 
-HYST_CODES = {"none": L.HYST_NONE, "bouc-wen": L.HYST_BOUC_WEN, "preisach": L.HYST_PREISACH}
 MODE_CODES = {"free": L.MODE_FREE, "locked": L.MODE_LOCKED, "prescribed": L.MODE_PRESCRIBED}
 
 
@@ -29,14 +28,8 @@ class PlantArrays:
     cp: np.ndarray
     gs: np.ndarray
     cs: np.ndarray
-    p_ups: np.ndarray
-    p_downs: np.ndarray
-    p_w: np.ndarray
-    p_state0: np.ndarray
-    p_state1: np.ndarray
-
-    def copy(self) -> "PlantArrays":
-        return PlantArrays(*(getattr(self, f).copy() for f in self.__dataclass_fields__))
+    preisach: np.ndarray | None  # rows: up, down thresholds, weights, relay states of clutch 0 and 1
+    bouc_wen: np.ndarray | None  # A, beta, gamma, n
 
 
 def yield_coefficient(act: Actuator) -> float:
@@ -89,24 +82,14 @@ def build(act: Actuator) -> PlantArrays:
 
     coil, fld, fl, sen = act.coil, act.field, act.fluid, act.sensors
     row = np.zeros(L.N_CP)
-    row[L.CP_R] = coil.resistance_ohm
-    row[L.CP_L] = coil.inductance_H
     row[L.CP_VMAX] = coil.supply_voltage_V
     row[L.CP_ILIM] = coil.current_limit_A
     wc = 2.0 * math.pi * coil.amplifier_bandwidth_Hz
     row[L.CP_AMP_KP] = wc * coil.inductance_H
     row[L.CP_AMP_KI] = wc * coil.resistance_ohm
-    row[L.CP_GAIN] = fld.gain_T_per_A
     row[L.CP_BSAT] = fld.saturation_T
-    row[L.CP_TAU_EDDY] = fld.eddy_time_constant_s
-    row[L.CP_HYST] = HYST_CODES[fld.hysteresis]
     row[L.CP_ALPHA] = fld.hysteresis_alpha if fld.hysteresis != "none" else 1.0
-    row[L.CP_BW_A] = fld.bw_A
-    row[L.CP_BW_BETA] = fld.bw_beta
-    row[L.CP_BW_GAMMA] = fld.bw_gamma
-    row[L.CP_BW_N] = fld.bw_n
     row[L.CP_P_SPAN] = fld.preisach_span_A
-    row[L.CP_TAU_FLUID] = fl.response_time_s
     row[L.CP_KYIELD] = yield_coefficient(act)
     row[L.CP_KB] = viscous_coefficient(act)
     row[L.CP_DRAG] = act.clutch.drag_torque_Nm
@@ -133,12 +116,14 @@ def build(act: Actuator) -> PlantArrays:
     cs[:, L.CS_TAU] = tau0
     cs[:, L.CS_TM] = row[L.CP_KYIELD] * tau0 + row[L.CP_DRAG]
 
+    preisach = bouc_wen = None
     if fld.hysteresis == "preisach":
         ups, downs, w = preisach_grid(fld.preisach_span_A, fld.preisach_cells, fld.preisach_width_A)
-    else:
-        ups = downs = w = np.zeros(1)
-    demag = np.where(np.arange(ups.size) % 2 == 0, 1.0, -1.0)
-    return PlantArrays(gp, cp, gs, cs, ups, downs.copy(), w, demag.copy(), demag.copy())
+        demag = np.where(np.arange(ups.size) % 2 == 0, 1.0, -1.0)  # alternating: demagnetized start
+        preisach = np.vstack([ups, downs, w, demag, demag])
+    elif fld.hysteresis == "bouc-wen":
+        bouc_wen = np.array([fld.bw_A, fld.bw_beta, fld.bw_gamma, fld.bw_n])
+    return PlantArrays(gp, cp, gs, cs, preisach, bouc_wen)
 
 
 def set_initial(plant: PlantArrays, q: float = 0.0, qd: float = 0.0, motor_speed: float = 0.0) -> None:

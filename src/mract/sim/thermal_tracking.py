@@ -51,7 +51,6 @@ class ThermalTracker:
             r = self.net.resistance(coil_c)
             eta = float(fluid.viscosity(fluid_c, f.viscosity_Pa_s, f.viscosity_ref_temp_C, f.viscosity_temp_coeff_per_K))
             derate = float(fluid.yield_derating(fluid_c, f.yield_ref_temp_C, f.yield_temp_coeff_per_K))
-            plant.cp[k, L.CP_R] = r
             plant.cp[k, L.CP_INV_R] = 1.0 / r
             plant.cp[k, L.CP_DECAY_COIL] = math.exp(-self.dt * r / coil.inductance_H)
             plant.cp[k, L.CP_KYIELD] = self.k_geom * derate
