@@ -255,16 +255,20 @@ def resolve_config_path(name_or_path: str | Path) -> Path:
     raise InputError("config", str(name_or_path), "a .toml file or one of " + ", ".join(names))
 
 
+def read_toml(path: Path, field: str) -> dict:
+    """Parse a TOML file; a missing file or bad TOML is an InputError on `field`."""
+    if not path.exists():
+        raise InputError(field, str(path), "an existing TOML file")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(field, str(path), f"valid TOML ({exc})") from None
+
+
 def load(name_or_path: str | Path) -> Actuator:
     """Load and validate an actuator config from a file path or a reference name."""
     path = resolve_config_path(name_or_path)
-    if not path.exists():
-        raise InputError("config", str(path), "an existing TOML file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("config", str(path), f"valid TOML ({exc})") from None
-    return from_dict(data, source=str(path))
+    return from_dict(read_toml(path, "config"), source=str(path))
 
 
 def dumps(act: Actuator) -> str:

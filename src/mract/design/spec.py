@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -245,14 +244,10 @@ def is_spec_table(data: dict) -> bool:
 
 def load(name_or_path: str | Path) -> DesignSpec:
     """Load and validate a design spec from a path or a name in configs/ (e.g. "mra-150-spec")."""
+    from mract.config import read_toml
+
     path = resolve_path(name_or_path)
-    if not path.exists():
-        raise InputError("spec", str(path), "an existing TOML file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("spec", str(path), f"valid TOML ({exc})") from None
-    return from_dict(data, source=str(path))
+    return from_dict(read_toml(path, "spec"), source=str(path))
 
 
 def dumps(spec: DesignSpec) -> str:
