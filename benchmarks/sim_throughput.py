@@ -187,7 +187,8 @@ def main():
     args = ap.parse_args()
     act = config.load("antagonistic-joint")
 
-    run_mract(act, 0.05)  # JIT warm-up, excluded
+    for _ in range(2):  # JIT compilation and first-touch of memory, excluded
+        run_mract(act, args.duration)
     times = []
     for _ in range(args.repeat):
         start = time.perf_counter()
@@ -208,6 +209,7 @@ def main():
         "mract_wall_s": mract_s,
         "mract_wall_s_all": times,
         "realtime_factor": args.duration / mract_s,
+        "realtime_factor_median": args.duration / float(np.median(times)),
         "ns_per_plant_step": mract_s / (args.duration * act.sim.plant_rate_Hz) * 1e9,
         "solve_ivp_wall_s_scaled": peer_s,
         "solve_ivp_simulated_s": args.peer_duration,
