@@ -156,6 +156,18 @@ class Actuator:
         return from_dict(data, source=f"{self.name} (modified)")
 
 
+def as_antagonistic_pair(act: Actuator) -> Actuator:
+    """The config's clutch as an antagonistic pair on a free joint (paper C eq. 3-5).
+
+    Paper C experiments need two clutches driven by one motor on a joint that moves; a config of
+    one clutch on a locked bench (paper B's, or a `mract design` result) gets a second identical
+    clutch and its joint is freed, keeping the configured inertia, damping and motor.
+    """
+    if act.clutch.count == 2 and act.mechanics.mode == "free":
+        return act
+    return act.replace(**{"clutch.count": 2, "mechanics.mode": "free", "mechanics.backlash_rad": 0.0})
+
+
 def _check_value(where: str, spec_field: dataclasses.Field, value: Any):
     meta = spec_field.metadata
     want = spec_field.type

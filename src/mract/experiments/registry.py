@@ -40,6 +40,7 @@ def register(name: str, *, default_config: str, paper: str, summary: str, refere
             return fn(config, out, **kw)
 
         run.__doc__ = fn.__doc__
+        run.__wrapped__ = fn
         REGISTRY[name] = Experiment(name, run, default_config, paper, summary, reference or {})
         return fn
 

@@ -69,7 +69,8 @@ def reversal_delays(t, qd, qin, torque_pos, torque_neg):
           summary="Fig. 14: 10 mJ energy limit via the motor speed; braking under three external pushes",
           reference={"motor_limit_rpm": "50", "peak_velocities_deg_s": "[-24, -24, 39]"})
 def run(config_ref: str | Path | None, out: Path) -> dict:
-    act = config.load(config_ref or "antagonistic-joint")
+    loaded = config.load(config_ref or "antagonistic-joint")
+    act = config.as_antagonistic_pair(loaded)
     limit = EnergyLimit(LAMBDA_MAX_J)
     motor_rpm = limit.motor_rpm(act)
     qin = limit.input_speed(act)
@@ -89,6 +90,7 @@ def run(config_ref: str | Path | None, out: Path) -> dict:
     steady = (~pushing) & (t > 5.0)
     metrics = {
         "lambda_max_J": LAMBDA_MAX_J,
+        "pair_derived_from_config": act is not loaded,
         "motor_limit_rpm": motor_rpm,
         "input_velocity_deg_s": qin * DEG,
         "peak_velocities_deg_s": peaks,

@@ -179,5 +179,6 @@ def _plot(traces, metrics, path):
     lo = min(float(np.min(v[5][late])) for v in traces.values())
     hi = max(float(np.max(v[5][t >= T_STEP_S])) if c == "model-reference-ff" else float(np.max(v[5][late]))
              for c, v in traces.items())
-    axes[2, 0].set_ylim(lo - 0.15 * (hi - lo), hi + 0.15 * (hi - lo))
+    pad = 0.15 * max(hi - lo, 1e-3)  # a flat current (no creep, no surge) still gets a visible axis
+    axes[2, 0].set_ylim(lo - pad, hi + pad)
     figures.save(fig, path)

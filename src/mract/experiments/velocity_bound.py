@@ -73,12 +73,8 @@ def check_run(act, res, qd0, k_b):
           summary="Prop. 1: |q'| stays under the bound of eq. 6 on 1,000 seeded random runs",
           reference={"max_bound_violation": "0 (proof)", "invariance_violations": "0 (proof)"})
 def run(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 2024) -> dict:
-    act = config.load(config_ref or "antagonistic-joint")
-    if act.clutch.count != 2 or act.mechanics.mode != "free":
-        from mract.errors import InputError
-
-        raise InputError("clutch.count/mechanics.mode", f"{act.clutch.count}/{act.mechanics.mode}",
-                         "an antagonistic pair (clutch.count = 2) on a free joint")
+    loaded = config.load(config_ref or "antagonistic-joint")
+    act = config.as_antagonistic_pair(loaded)
     k_b = viscous_coefficient(act)
     qin = act.motor.beta * act.motor.speed_rpm * 2 * math.pi / 60
     rng = np.random.default_rng(seed)
@@ -106,6 +102,7 @@ def run(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 
                 bar(i + 1, runs)
     metrics = {
         "runs": runs,
+        "pair_derived_from_config": act is not loaded,
         "seed": seed,
         "duration_s": DURATION_S,
         "tolerance_rad_s": TOLERANCE_RAD_S,
