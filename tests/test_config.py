@@ -67,3 +67,5 @@ def test_replace_revalidates(joint):
     with pytest.raises(InputError):
         joint.replace(**{"coil.resistance_ohm": 0.0})
     assert joint.replace(**{"coil.resistance_ohm": 3.0}).coil.resistance_ohm == 3.0
+    with pytest.raises(InputError, match="a key of one of the tables"):
+        joint.replace(**{"cool.resistance_ohm": 3.0})

@@ -146,14 +146,23 @@ class Actuator:
 
     def replace(self, **changes) -> "Actuator":
         """A copy with dotted keys changed, e.g. replace(**{"coil.resistance_ohm": 3.0}); validated again."""
-        data = to_dict(self)
-        for dotted, value in changes.items():
-            section, _, key = dotted.partition(".")
-            if not key:
-                data[section] = value
-            else:
-                data.setdefault(section, {})[key] = value
+        data = set_dotted(to_dict(self), changes)
         return from_dict(data, source=f"{self.name} (modified)")
+
+
+def set_dotted(data: dict, changes: dict) -> dict:
+    """Apply {"section.key": value} changes to parsed config tables (in place); a key of a table
+    that is not there is an InputError, so a typo cannot create a silent new table."""
+    for dotted, value in changes.items():
+        section, _, key = dotted.partition(".")
+        if not key:
+            data[section] = value
+        elif isinstance(data.get(section), dict):
+            data[section][key] = value
+        else:
+            tables = ", ".join(k for k, v in data.items() if isinstance(v, dict))
+            raise InputError(dotted, value, "a key of one of the tables: " + tables)
+    return data
 
 
 def as_antagonistic_pair(act: Actuator) -> Actuator:

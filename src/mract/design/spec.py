@@ -103,16 +103,9 @@ class DesignSpec:
 
     def replace(self, **changes) -> "DesignSpec":
         """A copy with dotted keys changed, e.g. replace(**{"geometry.gap_m": 4e-4}); validated again."""
-        data = to_dict(self)
-        for dotted, value in changes.items():
-            section, _, key = dotted.partition(".")
-            if not key:
-                data[section] = value
-            else:
-                if section not in data or not isinstance(data[section], dict):
-                    raise InputError(dotted, value, "a key of a spec section: " + ", ".join(SECTIONS))
-                data[section][key] = value
-        return from_dict(data, source=f"{self.name} (modified)")
+        from mract.config import set_dotted
+
+        return from_dict(set_dotted(to_dict(self), changes), source=f"{self.name} (modified)")
 
 
 SECTIONS = ("variables", "constraints", "geometry", "coil", "thermal", "materials", "optimizer", "fea")
