@@ -21,6 +21,7 @@ def run(*args, cwd=None):
     (["simulate", "antagonistic-joint", "--duration", "1", "--motor-rpm", "9000"], "motor_rpm"),
     (["experiment", "no-such-experiment"], "experiment"),
     (["reproduce", "--only", "nope", "--out", "x"], "--only"),
+    (["experiment", "torque-velocity", "--config", "mra-150-spec"], "design spec"),
 ])
 def test_bad_input_is_one_line_exit_2(args, field, tmp_path):
     r = run(*args, cwd=tmp_path)

@@ -224,6 +224,8 @@ def _build_section(name: str, cls: type, table: Any):
 
 def from_dict(data: dict, source: str = "<dict>") -> Actuator:
     """Validate a parsed config table and return the `Actuator`."""
+    if isinstance(data.get("variables"), dict) and isinstance(data.get("optimizer"), dict):
+        raise InputError("config", source, "an actuator config; this is a design spec (run it with `mract design`)")
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise InputError("name", name, "a non-empty string")
