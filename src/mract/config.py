@@ -224,7 +224,7 @@ def _build_section(name: str, cls: type, table: Any):
 
 def from_dict(data: dict, source: str = "<dict>") -> Actuator:
     """Validate a parsed config table and return the `Actuator`."""
-    if isinstance(data.get("variables"), dict) and isinstance(data.get("optimizer"), dict):
+    if is_design_spec(data):
         raise InputError("config", source, "an actuator config; this is a design spec (run it with `mract design`)")
     name = data.get("name")
     if not isinstance(name, str) or not name:
@@ -266,8 +266,8 @@ def to_dict(act: Actuator) -> dict:
     return out
 
 
-def resolve_config_path(name_or_path: str | Path) -> Path:
-    """A path to a TOML file, or the name of a reference actuator in configs/ (e.g. "mra-150")."""
+def resolve_config_path(name_or_path: str | Path, field: str = "config") -> Path:
+    """A path to a TOML file, or the name of a file in configs/ (e.g. "mra-150", "mra-150-spec")."""
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
         return p
@@ -275,7 +275,12 @@ def resolve_config_path(name_or_path: str | Path) -> Path:
     if candidate.exists():
         return candidate
     names = sorted(q.stem for q in CONFIG_DIR.glob("*.toml"))
-    raise InputError("config", str(name_or_path), "a .toml file or one of " + ", ".join(names))
+    raise InputError(field, str(name_or_path), "a .toml file or one of " + ", ".join(names))
+
+
+def is_design_spec(data: dict) -> bool:
+    """True when parsed TOML is a design spec ([variables] and [optimizer]) rather than an actuator."""
+    return isinstance(data.get("variables"), dict) and isinstance(data.get("optimizer"), dict)
 
 
 def read_toml(path: Path, field: str) -> dict:

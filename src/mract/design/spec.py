@@ -19,8 +19,6 @@ from mract.errors import InputError
 from mract.physics.bh_curves import MATERIALS
 from mract.physics.thermal import ThermalSpec
 
-CONFIG_DIR = Path(__file__).resolve().parents[3] / "configs"
-
 
 def _f(lo=None, hi=None, lo_open=False, choices=None, kind=float):
     return field(metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "kind": kind})
@@ -221,18 +219,9 @@ def to_dict(spec: DesignSpec) -> dict:
 
 
 def resolve_path(name_or_path: str | Path) -> Path:
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    candidate = CONFIG_DIR / f"{name_or_path}.toml"
-    if candidate.exists():
-        return candidate
-    raise InputError("spec", str(name_or_path), "a .toml design spec or the name of one in configs/")
+    from mract.config import resolve_config_path
 
-
-def is_spec_table(data: dict) -> bool:
-    """True when a parsed TOML is a design spec (it has [variables] and [optimizer]) rather than an actuator."""
-    return isinstance(data.get("variables"), dict) and isinstance(data.get("optimizer"), dict)
+    return resolve_config_path(name_or_path, field="spec")
 
 
 def load(name_or_path: str | Path) -> DesignSpec:

@@ -110,7 +110,7 @@ def _kind_of(path: Path) -> str:
         data = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise InputError("--config", str(path), f"a readable TOML file ({exc})") from None
-    return "spec" if spec_mod.is_spec_table(data) else "actuator"
+    return "spec" if cfg.is_design_spec(data) else "actuator"
 
 
 def resolve_base(config: str | None, default: str) -> tuple[Path, str]:

@@ -74,9 +74,11 @@ def simulate_command(
         angle = _signal(motion, "--motion")
         act = act.replace(**{"mechanics.mode": "prescribed"})
 
-        def imposed(t):
+        def angle_and_speed(t):
             q = angle(t)
             return q, np.gradient(q, t)
+
+        imposed = angle_and_speed
     elif act.mechanics.mode == "prescribed":
         raise InputError("--motion", None, "an imposed angle reference: the config has mechanics.mode = 'prescribed'")
     res = simulate(act, duration, currents=_currents(current, act.clutch.count), motor_rpm=motor_rpm,
