@@ -56,25 +56,27 @@ class MonotoneMap:
         self._xl, self._yl = x.tolist(), y.tolist()
         self._n = x.size
 
+    def _segment(self, keys: list, v: float) -> int:
+        """Index of the segment of sorted `keys` holding v (the end segments extrapolate)."""
+        k = bisect.bisect_right(keys, v) - 1
+        return 0 if k < 0 else (self._n - 2 if k > self._n - 2 else k)
+
     def __call__(self, v: float) -> float:
         xl, yl = self._xl, self._yl
-        k = bisect.bisect_right(xl, v) - 1
-        k = 0 if k < 0 else (self._n - 2 if k > self._n - 2 else k)
+        k = self._segment(xl, v)
         x0, x1 = xl[k], xl[k + 1]
         return yl[k] + (yl[k + 1] - yl[k]) * (v - x0) / (x1 - x0)
 
     def inverse(self, w: float) -> float:
         xl, yl = self._xl, self._yl
-        k = bisect.bisect_right(yl, w) - 1
-        k = 0 if k < 0 else (self._n - 2 if k > self._n - 2 else k)
+        k = self._segment(yl, w)
         y0, y1 = yl[k], yl[k + 1]
         return xl[k] + (xl[k + 1] - xl[k]) * (w - y0) / (y1 - y0)
 
     def slope(self, v: float) -> float:
         """dy/dx of the segment holding v."""
         xl, yl = self._xl, self._yl
-        k = bisect.bisect_right(xl, v) - 1
-        k = 0 if k < 0 else (self._n - 2 if k > self._n - 2 else k)
+        k = self._segment(xl, v)
         return (yl[k + 1] - yl[k]) / (xl[k + 1] - xl[k])
 
     def evaluate(self, v) -> np.ndarray:

@@ -24,7 +24,7 @@ from mract.sim.layout import (
     CP_ALPHA, CP_AMP_KI, CP_AMP_KP, CP_BSAT, CP_CREEP_FRAC, CP_DECAY_COIL, CP_DECAY_CREEP,
     CP_DECAY_EDDY, CP_DECAY_FLUID, CP_DIR, CP_DRAG, CP_FLUID, CP_GAIN_OVER_BSAT, CP_HALL_BITS,
     CP_HALL_GAIN, CP_HALL_OFFSET, CP_HALL_RANGE, CP_ILIM, CP_INV_R, CP_KB, CP_KYIELD, CP_LIN_C,
-    CP_P_SPAN, CP_VMAX, CS_B, CS_B_FAST, CS_B_SLOW, CS_GAP, CS_I, CS_IEFF, CS_INTEG, CS_MODE,
+    CP_P_SPAN, CP_VMAX, CS_B, CS_B_FAST, CS_B_SLOW, CS_GAP, CS_I, CS_INTEG, CS_MODE,
     CS_TAU, CS_TM, CS_TORQUE, CS_VCOIL, CS_XPREV, CS_Z, FLUID_LINEAR, GP_BACKLASH, GP_BETA, GP_DT,
     GP_ENC_RES, GP_GRAV, GP_J, GP_KD, GP_MODE, GP_NCLUTCH, GP_STEPS_PER_TICK, GP_TSENS_DECAY,
     GS_DECAY_D, GS_DECAY_E, GS_INV_D, GS_Q, GS_QD, GS_QIN, GS_T, GS_TSENS, LOG_CLUTCH, LOG_GLOBAL,
@@ -88,7 +88,6 @@ def field_chain_step(cp, cs, k, i_cmd, dt, preisach, bouc_wen):
             out += preisach[2, r] * preisach[3 + k, r]
         i_eff = cp[k, CP_ALPHA] * i_new + (1.0 - cp[k, CP_ALPHA]) * out * cp[k, CP_P_SPAN]
     cs[k, CS_XPREV] = i_new
-    cs[k, CS_IEFF] = i_eff
 
     # tanh(x) = 1 - 2 / (1 + exp(2x)): one exp is cheaper than libm's tanh in the hot loop
     x2 = 2.0 * cp[k, CP_GAIN_OVER_BSAT] * i_eff

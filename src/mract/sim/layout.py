@@ -17,9 +17,9 @@ N_CP = 24
 FLUID_MRF132DG, FLUID_LINEAR = 0, 1
 
 # per-clutch state: cs[k, CS_*]
-CS_I, CS_INTEG, CS_Z, CS_XPREV, CS_B, CS_TAU, CS_MODE, CS_VCOIL, CS_TM, CS_TORQUE, CS_GAP, CS_IEFF = range(12)
-CS_B_FAST, CS_B_SLOW = 12, 13  # the eddy-lagged and the slowly creeping parts of the field
-N_CS = 14
+CS_I, CS_INTEG, CS_Z, CS_XPREV, CS_B, CS_TAU, CS_MODE, CS_VCOIL, CS_TM, CS_TORQUE, CS_GAP = range(11)
+CS_B_FAST, CS_B_SLOW = 11, 12  # the eddy-lagged and the slowly creeping parts of the field
+N_CS = 13
 
 # global parameters: gp[GP_*]
 GP_MODE, GP_J, GP_KD, GP_GRAV, GP_BACKLASH, GP_BETA, GP_DT, GP_NCLUTCH = 0, 1, 2, 3, 4, 5, 6, 7
