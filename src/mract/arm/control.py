@@ -50,8 +50,9 @@ N_TS = 4
 
 
 @njit(cache=True)
-def tracker_tick(tp, tpj, ts, q_enc, q_ref, qd_ref, g, Mc, i_cmd):
-    """One tick of `JointTracker` (compiled, called by the arm kernel): returns nothing, fills i_cmd."""
+def tracker_tick(tp, tpj, ts, q_enc, q_ref, qd_ref, g, Mc, i_cmd, work):
+    """One tick of `JointTracker` (compiled, called by the arm kernel): returns nothing, fills i_cmd.
+    work: a (3, n) work array."""
     n = q_enc.shape[0]
     dt = tp[TP_DT]
     if ts[TS_STARTED, 0] == 0.0:
@@ -59,14 +60,14 @@ def tracker_tick(tp, tpj, ts, q_enc, q_ref, qd_ref, g, Mc, i_cmd):
             ts[TS_QPREV, k] = q_enc[k]
         ts[TS_STARTED, 0] = 1.0
     a = dt / (tp[TP_FILTER] + dt)
-    pd = np.empty(n)
-    e_v = np.empty(n)
+    pd = work[0]
+    e_v = work[1]
     for k in range(n):
         ts[TS_VEL, k] += a * ((q_enc[k] - ts[TS_QPREV, k]) / dt - ts[TS_VEL, k])
         ts[TS_QPREV, k] = q_enc[k]
         e_v[k] = qd_ref[k] - ts[TS_VEL, k]
         pd[k] = tpj[k, TPJ_KP] * (q_ref[k] - q_enc[k]) + tpj[k, TPJ_KD] * e_v[k]
-    tau = np.empty(n)
+    tau = work[2]
     for k in range(n):
         acc = pd[k]
         if tp[TP_SCALED] != 0.0:  # M(q_enc) (w^2 e + 2 zeta w e'); Mc holds CRBA's upper triangle

@@ -24,10 +24,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mract.arm.control import TP_MOTOR, tracker_tick
+from mract.arm.control import N_TP, N_TPJ, N_TS, TP_MOTOR, tracker_tick
 from mract.arm.lcp import solve_box_lcp
 from mract.sim.kernels import field_chain_step, kinematic_clutch_torque
-from mract.sim.layout import CP_KB, CS_I, CS_MODE, CS_TM, CS_TORQUE, GS_QIN
+from mract.sim.layout import CP_KB, CS_I, CS_MODE, CS_TM, CS_TORQUE, GS_QIN, N_CP, N_CS, N_GP, N_GS
 
 # arm state st[*]
 ST_T, ST_OMEGA, ST_INTEG, ST_TAU, ST_XH, ST_VH, ST_RES, ST_EXHAUSTED, ST_SOLVES, ST_FC = range(10)
@@ -54,10 +54,10 @@ BREAK_TOL = 1e-9  # rad/s^2: a stuck clutch at its bound breaks loose only on a 
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def free_inverse(M, jp, mp, n, minv):
+def free_inverse(M, jp, mp, n, minv, idx, low, col):
     """M^-1 of the generalized coordinates: inverse of the free-joint block of M, zero rows for
-    locked/prescribed joints (infinite inertia), 1/J_m for the motor (0 for an ideal speed source)."""
-    idx = np.empty(n, np.int64)
+    locked/prescribed joints (infinite inertia), 1/J_m for the motor (0 for an ideal speed source).
+    idx (n ints), low (n x n), col (n): work arrays."""
     nf = 0
     for k in range(n):
         if jp[k, JP_MODE] == J_FREE:
@@ -67,14 +67,12 @@ def free_inverse(M, jp, mp, n, minv):
     if nf > 0:
         # Cholesky M_FF = L L^T (M is symmetric positive definite), then M_FF^-1 column by column;
         # for these small blocks this is several times cheaper than a LAPACK call
-        low = np.zeros((nf, nf))
         for i in range(nf):
             for j in range(i + 1):
                 acc = M[idx[i], idx[j]]
                 for r in range(j):
                     acc -= low[i, r] * low[j, r]
                 low[i, j] = np.sqrt(acc) if i == j else acc / low[j, j]
-        col = np.empty(nf)
         for c in range(nf):
             for i in range(nf):  # forward: L y = e_c
                 acc = 1.0 if i == c else 0.0
@@ -89,11 +87,6 @@ def free_inverse(M, jp, mp, n, minv):
             for i in range(nf):
                 minv[idx[i], idx[c]] = col[i]
     minv[n, n] = 0.0 if mp[MP_SOURCE] != 0.0 else 1.0 / mp[MP_J]
-
-
-@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _slip(c, v, omega, cx, u_in):
-    return cx[c, CX_BETA] * omega + u_in[c] - v[int(cx[c, CX_JOINT])]
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
@@ -152,22 +145,33 @@ def _log_row(n, q, v, st, cs, M, acc, lam_max, log, row):
 @njit(cache=True, fastmath=True, error_model="numpy")
 def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
               u_in, i_cmd, w_ref, q_imp, v_imp, acc, lam_warm, f, a, stuck, A, b, lo, hi, lam, mw,
-              steps, log, row, log_every, step0, lam_max):
+              jk, beta, kb, tmfix, free, kd, steps, log, row, log_every, step0, lam_max):
     """Advance the arm by `steps` plant steps of mp[MP_DT] (see the module docstring), logging every
-    `log_every`-th; f .. mw are work arrays. One call per tick: no per-step call overhead. Returns the row."""
+    `log_every`-th; f .. kd are work arrays. One call per tick: no per-step call overhead. Returns the row."""
+    dt = mp[MP_DT]
+    nc = 2 * n
+    nx = n + 1
+    # what holds over the tick, read once into 1-D work arrays: cheaper to index than the 2-D tables
+    for c in range(nc):
+        jk[c] = int(cx[c, CX_JOINT])
+        beta[c] = cx[c, CX_BETA]
+        kb[c] = cp[c, CP_KB]
+        tmfix[c] = cx[c, CX_TMFIX]
+    all_free = True
+    for k in range(n):
+        free[k] = 1 if jp[k, JP_MODE] == J_FREE else 0
+        all_free = all_free and free[k] != 0
+        kd[k] = jp[k, JP_KD]
+    contact_on = kp[KP_ON] != 0.0
+    motor_pi = mp[MP_SOURCE] == 0.0
     for step in range(steps):
-        q_imp_s = q_imp[step]
-        v_imp_s = v_imp[step]
-        dt = mp[MP_DT]
-        nc = 2 * n
-        nx = n + 1
         for c in range(nc):
-            if cx[c, CX_TMFIX] >= 0.0:
-                cs[c, CS_TM] = cx[c, CX_TMFIX]
+            if tmfix[c] >= 0.0:
+                cs[c, CS_TM] = tmfix[c]
             else:
                 field_chain_step(cp, cs, c, i_cmd[c], dt, None, None)
         omega = st[ST_OMEGA]
-        if mp[MP_SOURCE] == 0.0:
+        if motor_pi:
             err = w_ref - omega
             tau = mp[MP_KP] * err + st[ST_INTEG]
             lim = mp[MP_TLIM]
@@ -180,52 +184,55 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
             st[ST_TAU] = tau
         else:
             st[ST_TAU] = 0.0
-        # locked / prescribed joints: imposed motion and the kinematic clutch law (reaction still loads the motor)
-        for k in range(n):
-            mode = jp[k, JP_MODE]
-            if mode == J_FREE:
-                continue
-            if mode == J_PRESCRIBED:
-                q[k] = q_imp_s[k]
-                v[k] = v_imp_s[k]
-            else:
-                v[k] = 0.0
-            for c in (2 * k, 2 * k + 1):
-                gsj[k, GS_QIN] = abs(cx[c, CX_BETA]) * omega + u_in[c]
-                kinematic_clutch_torque(gpj[k], gsj[k], cp, cs, c, v[k], dt)
+        if not all_free:
+            # locked / prescribed joints: imposed motion and the kinematic clutch law (reaction still loads the motor)
+            q_imp_s = q_imp[step]
+            v_imp_s = v_imp[step]
+            for k in range(n):
+                if free[k] != 0:
+                    continue
+                if jp[k, JP_MODE] == J_PRESCRIBED:
+                    q[k] = q_imp_s[k]
+                    v[k] = v_imp_s[k]
+                else:
+                    v[k] = 0.0
+                for c in (2 * k, 2 * k + 1):
+                    gsj[k, GS_QIN] = abs(beta[c]) * omega + u_in[c]
+                    kinematic_clutch_torque(gpj[k], gsj[k], cp, cs, c, v[k], dt)
         # held input speeds may have jumped at the tick: modes follow the slip's sign; at exactly zero
         # slip the clutch is a candidate for the stuck set and the LCP decides
         for c in range(nc):
-            if jp[int(cx[c, CX_JOINT]), JP_MODE] != J_FREE:
+            if free[jk[c]] == 0:
                 continue
-            s = _slip(c, v, omega, cx, u_in)
+            s = beta[c] * omega + u_in[c] - v[jk[c]]
             cs[c, CS_MODE] = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
 
         remaining = dt
         events = 0
         while remaining > 0.0:
-            fc = _contact_force(q, q0, p0, jac, kp, st, n)
+            fc = _contact_force(q, q0, p0, jac, kp, st, n) if contact_on else 0.0
             st[ST_FC] = fc
             for k in range(n):
-                f[k] = tau_ext[k] - h[k] - jp[k, JP_KD] * v[k]
-                for r in range(3):
-                    f[k] -= jac[r, k] * kp[KP_N0 + r] * fc
+                f[k] = tau_ext[k] - h[k] - kd[k] * v[k]
+                if contact_on:
+                    for r in range(3):
+                        f[k] -= jac[r, k] * kp[KP_N0 + r] * fc
             f[n] = st[ST_TAU] - mp[MP_B] * omega
             m = 0
             for c in range(nc):
-                k = int(cx[c, CX_JOINT])
-                if jp[k, JP_MODE] != J_FREE:
-                    f[n] -= cx[c, CX_BETA] * cs[c, CS_TORQUE]
+                k = jk[c]
+                if free[k] == 0:
+                    f[n] -= beta[c] * cs[c, CS_TORQUE]
                     continue
                 if cs[c, CS_MODE] == 0.0:
                     stuck[m] = c
                     m += 1
                     continue
-                s = _slip(c, v, omega, cx, u_in)
-                torque = cs[c, CS_MODE] * cs[c, CS_TM] + cp[c, CP_KB] * s
+                s = beta[c] * omega + u_in[c] - v[k]
+                torque = cs[c, CS_MODE] * cs[c, CS_TM] + kb[c] * s
                 cs[c, CS_TORQUE] = torque
                 f[k] += torque
-                f[n] -= cx[c, CX_BETA] * torque
+                f[n] -= beta[c] * torque
             # a = M^-1 (f - W lam) with lam from the box LCP of the stuck set
             for i in range(nx):
                 acc_i = 0.0
@@ -235,15 +242,15 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
             if m > 0:
                 for i in range(m):
                     c = stuck[i]
-                    k = int(cx[c, CX_JOINT])
+                    k = jk[c]
                     for r in range(nx):  # M^-1 w_c, w_c = -e_k + b_c e_mot
-                        mw[r, i] = -minv[r, k] + cx[c, CX_BETA] * minv[r, n]
+                        mw[r, i] = -minv[r, k] + beta[c] * minv[r, n]
                 for i in range(m):
                     ci = stuck[i]
-                    ki = int(cx[ci, CX_JOINT])
-                    b[i] = -a[ki] + cx[ci, CX_BETA] * a[n]
+                    ki = jk[ci]
+                    b[i] = -a[ki] + beta[ci] * a[n]
                     for j in range(m):
-                        A[i, j] = -mw[ki, j] + cx[ci, CX_BETA] * mw[n, j]
+                        A[i, j] = -mw[ki, j] + beta[ci] * mw[n, j]
                     lo[i] = -cs[ci, CS_TM]
                     hi[i] = cs[ci, CS_TM]
                     lam[i] = min(max(lam_warm[ci], lo[i]), hi[i])
@@ -258,7 +265,7 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
                     c = stuck[i]
                     lam_warm[c] = lam[i]
                     cs[c, CS_TORQUE] = lam[i]
-                    sdd = -a[int(cx[c, CX_JOINT])] + cx[c, CX_BETA] * a[n]
+                    sdd = -a[jk[c]] + beta[c] * a[n]
                     if lam[i] >= hi[i] and sdd > BREAK_TOL:
                         cs[c, CS_MODE] = 1.0
                     elif lam[i] <= lo[i] and sdd < -BREAK_TOL:
@@ -267,11 +274,11 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
             t_hit = remaining
             c_hit = -1
             for c in range(nc):
-                k = int(cx[c, CX_JOINT])
-                if jp[k, JP_MODE] != J_FREE or cs[c, CS_MODE] == 0.0:
+                k = jk[c]
+                if free[k] == 0 or cs[c, CS_MODE] == 0.0:
                     continue
-                s = _slip(c, v, omega, cx, u_in)
-                sdd = -a[k] + cx[c, CX_BETA] * a[n]
+                s = beta[c] * omega + u_in[c] - v[k]
+                sdd = -a[k] + beta[c] * a[n]
                 if s * sdd < 0.0:
                     t = -s / sdd
                     if t < t_hit:
@@ -279,11 +286,12 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
                         c_hit = c
             # disturbance of each joint as Prop. 1 sees it: everything but its own inertia, damping and pair
             for k in range(n):
-                if jp[k, JP_MODE] != J_FREE:
+                if free[k] == 0:
                     continue
                 delta = tau_ext[k] - h[k]
-                for r in range(3):
-                    delta -= jac[r, k] * kp[KP_N0 + r] * fc
+                if contact_on:
+                    for r in range(3):
+                        delta -= jac[r, k] * kp[KP_N0 + r] * fc
                 for j in range(n):
                     if j != k:
                         delta -= M[k, j] * a[j]
@@ -292,46 +300,46 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
                     acc[k, ACC_EXCESS] = ex
             w0 = abs(omega)
             for k in range(n):
-                if jp[k, JP_MODE] == J_FREE:
+                if free[k] != 0:
                     q[k] += v[k] * t_hit + 0.5 * a[k] * t_hit * t_hit
                     v[k] += a[k] * t_hit
             omega += a[n] * t_hit
             w1 = abs(omega)
             for k in range(n):
-                vin = max(w0, w1) * abs(cx[2 * k, CX_BETA]) + max(abs(u_in[2 * k]), abs(u_in[2 * k + 1]))
+                vin = max(w0, w1) * abs(beta[2 * k]) + max(abs(u_in[2 * k]), abs(u_in[2 * k + 1]))
                 if vin > acc[k, ACC_VIN]:
                     acc[k, ACC_VIN] = vin
-            if kp[KP_ON] != 0.0:
+            if contact_on:
                 ah = fc / kp[KP_MH]
                 st[ST_XH] += st[ST_VH] * t_hit + 0.5 * ah * t_hit * t_hit
                 st[ST_VH] += ah * t_hit
             remaining -= t_hit
             if c_hit >= 0:
                 cs[c_hit, CS_MODE] = 0.0
-                k = int(cx[c_hit, CX_JOINT])
-                v[k] = cx[c_hit, CX_BETA] * omega + u_in[c_hit]  # exactly at the crossing
+                k = jk[c_hit]
+                v[k] = beta[c_hit] * omega + u_in[c_hit]  # exactly at the crossing
                 events += 1
                 if events >= MAX_EVENTS and remaining > 0.0:
                     # event budget spent (chattering at zero net torque): finish with the current accelerations
                     for kk in range(n):
-                        if jp[kk, JP_MODE] == J_FREE:
+                        if free[kk] != 0:
                             q[kk] += v[kk] * remaining + 0.5 * a[kk] * remaining * remaining
                             v[kk] += a[kk] * remaining
                     omega += a[n] * remaining
                     st[ST_EXHAUSTED] += 1.0
                     remaining = 0.0
-        # stuck clutches stay exactly at zero slip (removes rounding drift)
+        # stuck clutches stay exactly at zero slip (removes rounding drift); slipping ones' torque at the end
         for c in range(nc):
-            k = int(cx[c, CX_JOINT])
-            if jp[k, JP_MODE] == J_FREE and cs[c, CS_MODE] == 0.0:
-                v[k] = cx[c, CX_BETA] * omega + u_in[c]
+            k = jk[c]
+            if free[k] != 0 and cs[c, CS_MODE] == 0.0:
+                v[k] = beta[c] * omega + u_in[c]
         for c in range(nc):
-            k = int(cx[c, CX_JOINT])
-            if jp[k, JP_MODE] == J_FREE and cs[c, CS_MODE] != 0.0:
-                cs[c, CS_TORQUE] = cs[c, CS_MODE] * cs[c, CS_TM] + cp[c, CP_KB] * _slip(c, v, omega, cx, u_in)
+            k = jk[c]
+            if free[k] != 0 and cs[c, CS_MODE] != 0.0:
+                cs[c, CS_TORQUE] = cs[c, CS_MODE] * cs[c, CS_TM] + kb[c] * (beta[c] * omega + u_in[c] - v[k])
         st[ST_OMEGA] = omega
         st[ST_T] += dt
-        if kp[KP_ON] != 0.0:
+        if contact_on:
             fc = _contact_force(q, q0, p0, jac, kp, st, n)
             st[ST_FMAX] = max(st[ST_FMAX], fc)
             st[ST_FC] = fc
@@ -341,26 +349,128 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
     return row
 
 
+# One tick's arrays live in one float64 workspace W and one int64 array I: numba's dispatcher
+# type-checks every argument, about 120 ns per array, and ~40 arguments cost a fifth of a tick; the
+# work arrays live there too, because each allocation in the kernel costs about as much.
+# `_layout` is the one definition of both layouts; the loop holds the same state views from Python.
+I_N, I_ROW, I_LOG_EVERY, I_STEP0, I_LAMBDA, I_CTRL, I_TICK = range(7)
+N_I = 7
+
+
+@njit(cache=True, inline="always")
+def _take(W, o, size):
+    return W[o:o + size], o + size
+
+
+@njit(cache=True, inline="always")
+def _layout(W, I, n):
+    """(state views of W, work views of W and I); raises if W or I does not have the layout's size."""
+    nc = 2 * n
+    o = 0
+    q, o = _take(W, o, n)
+    v, o = _take(W, o, n)
+    st, o = _take(W, o, N_ST)
+    mp, o = _take(W, o, N_MP)
+    jp, o = _take(W, o, n * N_JP)
+    cx, o = _take(W, o, nc * N_CX)
+    cp, o = _take(W, o, nc * N_CP)
+    cs, o = _take(W, o, nc * N_CS)
+    gpj, o = _take(W, o, n * N_GP)
+    gsj, o = _take(W, o, n * N_GS)
+    tau_ext, o = _take(W, o, n)
+    jac, o = _take(W, o, 3 * n)
+    p0, o = _take(W, o, 3)
+    kp, o = _take(W, o, N_KP)
+    u_in, o = _take(W, o, nc)
+    i_cmd, o = _take(W, o, nc)
+    w_ref, o = _take(W, o, 1)
+    acc, o = _take(W, o, 2 * n)
+    lam_warm, o = _take(W, o, nc)
+    minv, o = _take(W, o, (n + 1) * (n + 1))
+    tp, o = _take(W, o, N_TP)
+    tpj, o = _take(W, o, n * N_TPJ)
+    ts, o = _take(W, o, N_TS * n)
+    q_enc, o = _take(W, o, n)
+    enc_res, o = _take(W, o, n)
+    # work arrays
+    q0, o = _take(W, o, n)
+    f, o = _take(W, o, n + 1)
+    a, o = _take(W, o, n + 1)
+    A, o = _take(W, o, nc * nc)
+    b, o = _take(W, o, nc)
+    lo, o = _take(W, o, nc)
+    hi, o = _take(W, o, nc)
+    lam, o = _take(W, o, nc)
+    mw, o = _take(W, o, (n + 1) * nc)
+    beta, o = _take(W, o, nc)
+    kb, o = _take(W, o, nc)
+    tmfix, o = _take(W, o, nc)
+    kd, o = _take(W, o, n)
+    low, o = _take(W, o, n * n)
+    col, o = _take(W, o, n)
+    tw, o = _take(W, o, 3 * n)
+    oi = N_I
+    stuck, oi = _take(I, oi, nc)
+    jk, oi = _take(I, oi, nc)
+    idx, oi = _take(I, oi, n)
+    free, oi = _take(I, oi, n)
+    if o != W.shape[0] or oi != I.shape[0]:
+        raise ValueError("arm workspace: size does not match the layout")
+    state = (q, v, st, mp, jp.reshape((n, N_JP)), cx.reshape((nc, N_CX)), cp.reshape((nc, N_CP)),
+             cs.reshape((nc, N_CS)), gpj.reshape((n, N_GP)), gsj.reshape((n, N_GS)), tau_ext, jac.reshape((3, n)),
+             p0, kp, u_in, i_cmd, w_ref, acc.reshape((n, 2)), lam_warm, minv.reshape((n + 1, n + 1)), tp,
+             tpj.reshape((n, N_TPJ)), ts.reshape((N_TS, n)), q_enc, enc_res)
+    work = (q0, f, a, A.reshape((nc, nc)), b, lo, hi, lam, mw.reshape((n + 1, nc)), beta, kb, tmfix, kd,
+            low.reshape((n, n)), col, tw.reshape((3, n)), stuck, jk, idx, free)
+    return state, work
+
+
+def workspace(n: int):
+    """Zeroed W and I for an arm of n joints (I[I_N] = n)."""
+    nc = 2 * n
+    size_w = (n * (5 + N_JP + N_GP + N_GS + 3 + 2 + N_TPJ + N_TS) + nc * (N_CX + N_CP + N_CS + 3)
+              + N_ST + N_MP + 3 + N_KP + 1 + (n + 1) ** 2 + N_TP
+              + n * (8 + n) + nc * (nc + n + 8) + 2)  # the work arrays
+    W = np.zeros(size_w)
+    I = np.zeros(N_I + 2 * nc + 2 * n, np.int64)
+    I[I_N] = n
+    return W, I
+
+
+def workspace_views(W, I):
+    """The state views of W: q, v, st, mp, jp, cx, cp, cs, gpj, gsj, tau_ext, jac, p0, kp, u_in, i_cmd,
+    w_ref (1), acc, lam_warm, minv, tp, tpj, ts, q_enc, enc_res."""
+    return _layout(W, I, int(I[I_N]))[0]
+
+
 @njit(cache=True, fastmath=True, error_model="numpy")
-def run_tick(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, M, h, tau_ext, jac, p0, kp,
-             u_in, i_cmd, w_ref, q_imp, v_imp, acc, lam_warm, minv, log, row0, log_every, step0, want_lambda,
-             ctrl_on, tp, tpj, ts, q_enc, q_ref, qd_ref, tick, g_c, Mc, enc_res, q_enc_log):
-    """One controller tick: the compiled tracker (if ctrl_on: it reads row `tick` of the references
-    q_ref, qd_ref and writes i_cmd), M^-1 once, then mp[MP_STEPS] plant steps from step0 on; logs every
-    `log_every` steps; finally the encoders into q_enc and q_enc_log[tick + 1].
+def run_tick(W, I, M, h, g_c, Mc, log, q_imp, v_imp, q_ref, qd_ref, q_enc_log):
+    """One controller tick on the workspace W, I (`_layout`) with the model terms from Pinocchio (M and
+    bias h at q for the plant, g_c and Mc at q_enc for the tracker; passed as they come rather than
+    copied into W, which would cost more than their dispatch): the compiled tracker (if I[I_CTRL]: it
+    reads row I[I_TICK] of the references q_ref, qd_ref and writes i_cmd), M^-1 once, then
+    mp[MP_STEPS] plant steps from step I[I_STEP0] on, logging every I[I_LOG_EVERY] steps from row
+    I[I_ROW]; finally the encoders into q_enc and q_enc_log[tick + 1].
 
     q_imp / v_imp: (steps, n) imposed motion of prescribed joints at each plant step of the tick.
     Returns the next log row.
     """
-    if ctrl_on:
-        tracker_tick(tp, tpj, ts, q_enc, q_ref[tick], qd_ref[tick], g_c, Mc, i_cmd)
-        w_ref = tp[TP_MOTOR]
+    n = I[I_N]
+    tick = I[I_TICK]
+    state, work = _layout(W, I, n)
+    (q, v, st, mp, jp, cx, cp, cs, gpj, gsj, tau_ext, jac, p0, kp, u_in, i_cmd, w_ref_slot, acc, lam_warm, minv,
+     tp, tpj, ts, q_enc, enc_res) = state
+    q0, f, a, A, b, lo, hi, lam, mw, beta, kb, tmfix, kd, low, col, tw, stuck, jk, idx, free = work
+    if I[I_CTRL] != 0:
+        tracker_tick(tp, tpj, ts, q_enc, q_ref[tick], qd_ref[tick], g_c, Mc, i_cmd, tw)
+        w_ref_slot[0] = tp[TP_MOTOR]
+    w_ref = w_ref_slot[0]
     for i in range(n):  # Pinocchio's CRBA fills the upper triangle only
         for j in range(i):
             M[i, j] = M[j, i]
-    free_inverse(M, jp, mp, n, minv)
+    free_inverse(M, jp, mp, n, minv, idx, low, col)
     lam_max = 0.0
-    if want_lambda:
+    if I[I_LAMBDA] != 0:
         # largest eigenvalue of the free-joint block (eq. 15's lambda_max(M))
         nf = 0
         for k in range(n):
@@ -380,24 +490,13 @@ def run_tick(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, M, h, tau_ext, jac, p0, 
             ii += 1
         if nf > 0:
             lam_max = np.linalg.eigvalsh(sub)[-1]
-    q0 = q.copy()
+    q0[:] = q
     if mp[MP_SOURCE] != 0.0:
         st[ST_OMEGA] = w_ref
-    steps = int(mp[MP_STEPS])
-    row = row0
-    nc = 2 * n
-    f = np.empty(n + 1)
-    a = np.empty(n + 1)
-    stuck = np.empty(nc, np.int64)
-    A = np.empty((nc, nc))
-    b = np.empty(nc)
-    lo = np.empty(nc)
-    hi = np.empty(nc)
-    lam = np.empty(nc)
-    mw = np.empty((n + 1, nc))  # M^-1 w_c of the stuck clutches
     row = arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
                     u_in, i_cmd, w_ref, q_imp, v_imp, acc, lam_warm, f, a, stuck, A, b, lo, hi, lam, mw,
-                    steps, log, row, log_every, step0, lam_max)
+                    jk, beta, kb, tmfix, free, kd, int(mp[MP_STEPS]), log, I[I_ROW], I[I_LOG_EVERY],
+                    I[I_STEP0], lam_max)
     for k in range(n):
         q_enc[k] = np.floor(q[k] / enc_res[k] + 0.5) * enc_res[k]
         if tick + 1 < q_enc_log.shape[0]:

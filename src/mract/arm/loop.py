@@ -104,13 +104,17 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
     n_ticks = max(1, int(round(duration_s / (dt * steps))))
     n_steps = n_ticks * steps
 
-    q = np.array(cfg.test_pose_rad if q0 is None else q0, dtype=float)
-    v = np.zeros(n) if qd0 is None else np.array(qd0, dtype=float)
-    if q.shape != (n,) or v.shape != (n,):
-        raise InputError("q0/qd0", (q.shape, v.shape), f"{n} joint values each")
-    st = np.zeros(K.N_ST)
+    q_init = np.array(cfg.test_pose_rad if q0 is None else q0, dtype=float)
+    v_init = np.zeros(n) if qd0 is None else np.array(qd0, dtype=float)
+    if q_init.shape != (n,) or v_init.shape != (n,):
+        raise InputError("q0/qd0", (q_init.shape, v_init.shape), f"{n} joint values each")
+    W, ints = K.workspace(n)
+    (q, v, st, mp, jp, cx, cp, cs, gpj, gsj, text, jac, p0, kp, u_in, i_cmd, w_ref, acc, lam_warm, _,
+     tp, tpj, ts, q_enc, enc_res) = K.workspace_views(W, ints)
+    g_c = np.zeros(n)
+    Mc = np.zeros((n, n))
+    q[:], v[:] = q_init, v_init
     st[K.ST_OMEGA] = motor_rpm0 * RPM
-    mp = np.zeros(K.N_MP)
     mot = cfg.motor
     mp[K.MP_J] = mot.rotor_inertia_kg_m2
     mp[K.MP_B] = mot.damping_Nm_s_per_rad
@@ -120,11 +124,9 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
     mp[K.MP_SOURCE] = 1.0 if motor_source else 0.0
     mp[K.MP_DT] = dt
     mp[K.MP_STEPS] = 1 if refresh_every_step else steps
-    jp = np.zeros((n, K.N_JP))
     jp[:, K.JP_KD] = model.damping
     jp[:, K.JP_MODE] = [MODES[m] for m in modes]
-    cp, cs = model.clutch_arrays()
-    cx = np.zeros((2 * n, K.N_CX))
+    cp[:], cs[:] = model.clutch_arrays()
     for k in range(n):
         cx[2 * k] = (k, model.beta[k], -1.0)
         cx[2 * k + 1] = (k, -model.beta[k], -1.0)
@@ -138,32 +140,23 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
             cx[2 * k] = (k, 0.0, j.geared_torque_limit_Nm)
             cx[2 * k + 1] = (k, 0.0, 0.0)
             cp[2 * k, L.CP_KB] = cp[2 * k + 1, L.CP_KB] = 0.0
-    gpj = np.zeros((n, L.N_GP))
     gpj[:, L.GP_BACKLASH] = [j.backlash_rad for j in cfg.joints]
-    gsj = np.zeros((n, L.N_GS))
     for c in range(2 * n):
         s = cx[c, K.CX_BETA] * st[K.ST_OMEGA] - v[int(cx[c, K.CX_JOINT])]
         cs[c, L.CS_MODE] = float(np.sign(s))
-    kp = np.zeros(K.N_KP)
     if contact is not None:
         kp[K.KP_ON] = 1.0
         kp[K.KP_K] = contact.stiffness_N_per_m
         kp[K.KP_MH] = contact.mass_kg
         kp[K.KP_N0:K.KP_N0 + 3] = contact.normal / np.linalg.norm(contact.normal)
         st[K.ST_XH] = contact.offset_m
-    acc = np.zeros((n, 2))
     acc[:, K.ACC_EXCESS] = -np.inf
-    lam_warm = np.zeros(2 * n)
-    minv = np.zeros((n + 1, n + 1))
     n_rows = n_steps // log_every
     log = np.zeros((n_rows, len(log_columns(n))))
-    enc_res = 2.0 * math.pi / 2.0 ** np.array([a.sensors.encoder_bits for a in model.actuators], dtype=float)
+    enc_res[:] = 2.0 * math.pi / 2.0 ** np.array([a.sensors.encoder_bits for a in model.actuators], dtype=float)
     tick_t = np.arange(n_ticks) * dt * steps
     q_enc_log = np.zeros((n_ticks, n))
-    q_enc = np.floor(q / enc_res + 0.5) * enc_res
-    jac = np.zeros((3, n))
-    p0 = np.zeros(3)
-    zero_ext = np.zeros(n)
+    q_enc[:] = np.floor(q / enc_res + 0.5) * enc_res
     t_plant = np.arange(steps) * dt
     q_imp = np.zeros((steps, n))
     v_imp = np.zeros((steps, n))
@@ -171,48 +164,49 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
     compiled = isinstance(controller, JointTracker)
     if compiled:
         ref_q, ref_qd = controller.references(tick_t)
-        tp, tpj, ts = controller.tp, controller.tpj, controller.ts
+        tp[:], tpj[:], ts[:] = controller.tp, controller.tpj, controller.ts
         cm, cd = controller.model.model, controller.model.data
-        i_cmd = np.zeros(2 * n)
-        u_in = np.zeros(2 * n)
-        w_ref = tp[TP_MOTOR]
-        g_c = np.zeros(n)
-        Mc = np.zeros((n, n))
+        w_ref[0] = tp[TP_MOTOR]
     else:
         ref_q = ref_qd = np.zeros((n_ticks, n))
-        tp, tpj, ts, g_c, Mc = np.zeros(1), np.zeros((n, 1)), np.zeros((1, n)), np.zeros(n), np.zeros((n, n))
     gravity_needed = compiled and tp[TP_GRAVITY] != 0.0
     scaled = compiled and tp[TP_SCALED] != 0.0
-    row = 0
     pin, pm, pd = model.pin, model.model, model.data
+    crba, nle = pin.crba, pin.nonLinearEffects
     sub_ticks = steps if refresh_every_step else 1
     q_enc_log[0] = q_enc
     whole = (q_imp, v_imp)
+    ints[K.I_LOG_EVERY], ints[K.I_LAMBDA] = log_every, want_lambda
+    run_tick = K.run_tick
     for tick in range(n_ticks):
         if compiled:
             if gravity_needed:
                 g_c = pin.computeGeneralizedGravity(cm, cd, q_enc)
             if scaled:
-                Mc = pin.crba(cm, cd, q_enc)  # upper triangle, as the tracker reads it
+                Mc = crba(cm, cd, q_enc)  # upper triangle, as the tracker reads it
         else:
-            i_cmd, w_ref, u_in = controller.tick(tick_t[tick], q_enc.copy(), st[K.ST_OMEGA])
-        text = zero_ext if tau_ext is None else _vector(tau_ext, tick_t[tick], n, "tau_ext")
+            i_cmd[:], w_ref[0], u_in[:] = controller.tick(tick_t[tick], q_enc.copy(), st[K.ST_OMEGA])
+        if tau_ext is not None:
+            text[:] = _vector(tau_ext, tick_t[tick], n, "tau_ext")
         if prescribed:
             qm, vm = motion(tick_t[tick] + (t_plant + dt))
             q_imp[:, prescribed] = np.asarray(qm)[:, prescribed]
             v_imp[:, prescribed] = np.asarray(vm)[:, prescribed]
+        ints[K.I_TICK] = tick
         for sub in range(sub_ticks):
-            M = pin.crba(pm, pd, q)  # upper triangle; the kernel mirrors it
-            h = pin.nonLinearEffects(pm, pd, q, v)
+            M = crba(pm, pd, q)  # upper triangle; the kernel mirrors it
+            h = nle(pm, pd, q, v)
             if contact is not None:
-                jac = pin.computeFrameJacobian(pm, pd, q, model.tool, pin.LOCAL_WORLD_ALIGNED)[:3]
+                jac[:] = pin.computeFrameJacobian(pm, pd, q, model.tool, pin.LOCAL_WORLD_ALIGNED)[:3]
                 pin.updateFramePlacements(pm, pd)
-                p0 = pd.oMf[model.tool].translation
+                p0[:] = pd.oMf[model.tool].translation
             imp = whole if sub == 0 else (q_imp[sub:], v_imp[sub:])
-            row = K.run_tick(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, M, h, text, jac, p0, kp,
-                             u_in, i_cmd, w_ref, imp[0], imp[1], acc, lam_warm, minv, log, row, log_every,
-                             tick * steps + sub, want_lambda, compiled and sub == 0, tp, tpj, ts, q_enc,
-                             ref_q, ref_qd, tick, g_c, Mc, enc_res, q_enc_log)
+            ints[K.I_STEP0] = tick * steps + sub
+            ints[K.I_CTRL] = compiled and sub == 0
+            ints[K.I_ROW] = run_tick(W, ints, M, h, g_c, Mc, log, imp[0], imp[1], ref_q, ref_qd, q_enc_log)
+    if compiled:
+        controller.ts[:] = ts
+    row = ints[K.I_ROW]
     cols = log_columns(n)
     out = {name: log[:row, i] for i, name in enumerate(cols)}
     stats = {"complementarity_residual_max": float(st[K.ST_RES]), "lcp_solves": int(st[K.ST_SOLVES]),
