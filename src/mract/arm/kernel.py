@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numpy.lib.stride_tricks import as_strided
 
 from mract.arm.control import N_TP, N_TPJ, N_TS, TP_MOTOR, tracker_tick
 from mract.arm.lcp import solve_box_lcp
@@ -363,6 +364,14 @@ def _take(W, o, size):
 
 
 @njit(cache=True, inline="always")
+def _mat(x, rows, cols):
+    """x (contiguous, rows * cols) as a rows x cols matrix: as_strided costs nothing where reshape costs
+    ~30 ns a call (a tick builds 16 matrices); the hottest tables (cp, cs, minv) keep reshape, whose
+    C-contiguous type indexes faster in the plant steps."""
+    return as_strided(x, shape=(rows, cols), strides=(cols * x.itemsize, x.itemsize))
+
+
+@njit(cache=True, inline="always")
 def _layout(W, I, n):
     """(state views of W, work views of W and I); raises if W or I does not have the layout's size."""
     nc = 2 * n
@@ -416,12 +425,12 @@ def _layout(W, I, n):
     free, oi = _take(I, oi, n)
     if o != W.shape[0] or oi != I.shape[0]:
         raise ValueError("arm workspace: size does not match the layout")
-    state = (q, v, st, mp, jp.reshape((n, N_JP)), cx.reshape((nc, N_CX)), cp.reshape((nc, N_CP)),
-             cs.reshape((nc, N_CS)), gpj.reshape((n, N_GP)), gsj.reshape((n, N_GS)), tau_ext, jac.reshape((3, n)),
-             p0, kp, u_in, i_cmd, w_ref, acc.reshape((n, 2)), lam_warm, minv.reshape((n + 1, n + 1)), tp,
-             tpj.reshape((n, N_TPJ)), ts.reshape((N_TS, n)), q_enc, enc_res)
-    work = (q0, f, a, A.reshape((nc, nc)), b, lo, hi, lam, mw.reshape((n + 1, nc)), beta, kb, tmfix, kd,
-            low.reshape((n, n)), col, tw.reshape((3, n)), stuck, jk, idx, free)
+    state = (q, v, st, mp, _mat(jp, n, N_JP), _mat(cx, nc, N_CX), cp.reshape((nc, N_CP)),
+             cs.reshape((nc, N_CS)), _mat(gpj, n, N_GP), _mat(gsj, n, N_GS), tau_ext, _mat(jac, 3, n),
+             p0, kp, u_in, i_cmd, w_ref, _mat(acc, n, 2), lam_warm, minv.reshape((n + 1, n + 1)), tp,
+             _mat(tpj, n, N_TPJ), _mat(ts, N_TS, n), q_enc, enc_res)
+    work = (q0, f, a, _mat(A, nc, nc), b, lo, hi, lam, _mat(mw, n + 1, nc), beta, kb, tmfix, kd,
+            _mat(low, n, n), col, _mat(tw, 3, n), stuck, jk, idx, free)
     return state, work
 
 
