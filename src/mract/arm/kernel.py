@@ -354,7 +354,8 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
 # type-checks every argument, about 120 ns per array, and ~40 arguments cost a fifth of a tick; the
 # work arrays live there too, because each allocation in the kernel costs about as much.
 # `_layout` is the one definition of both layouts; the loop holds the same state views from Python.
-I_N, I_ROW, I_LOG_EVERY, I_STEP0, I_LAMBDA, I_CTRL, I_TICK = range(7)
+# I[*]: joints, next log row, log every, next plant step, want lambda_max, compiled tracker on, steps per tick
+I_N, I_ROW, I_LOG_EVERY, I_STEP0, I_LAMBDA, I_CTRL, I_SPT = range(7)
 N_I = 7
 
 
@@ -453,25 +454,26 @@ def workspace_views(W, I):
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def run_tick(W, I, M, h, g_c, Mc, log, q_imp, v_imp, q_ref, qd_ref, q_enc_log):
-    """One controller tick on the workspace W, I (`_layout`) with the model terms from Pinocchio (M and
-    bias h at q for the plant, g_c and Mc at q_enc for the tracker; passed as they come rather than
-    copied into W, which would cost more than their dispatch): the compiled tracker (if I[I_CTRL]: it
-    reads row I[I_TICK] of the references q_ref, qd_ref and writes i_cmd), M^-1 once, then
-    mp[MP_STEPS] plant steps from step I[I_STEP0] on, logging every I[I_LOG_EVERY] steps from row
-    I[I_ROW]; finally the encoders into q_enc and q_enc_log[tick + 1].
+def run_tick(W, I, M, h, g_c, Mc, log, imposed, refs, q_enc_log):
+    """mp[MP_STEPS] plant steps on the workspace W, I (`_layout`) from plant step I[I_STEP0] on, with
+    the model terms from Pinocchio (M and bias h at q for the plant, g_c and Mc at q_enc for the
+    tracker; passed as they come rather than copied into W, which would cost more than their dispatch).
 
-    q_imp / v_imp: (steps, n) imposed motion of prescribed joints at each plant step of the tick.
-    Returns the next log row.
+    At a tick's first plant step the compiled tracker runs (if I[I_CTRL]: it reads the tick's row of
+    the references refs (2, ticks, n: q, q') and writes i_cmd); then M^-1 once, the steps (logging every
+    I[I_LOG_EVERY]-th from row I[I_ROW]), the encoders into q_enc and q_enc_log[tick + 1]; I[I_ROW] and
+    I[I_STEP0] move on. imposed: (2, steps per tick, n) motion (q, q') of prescribed joints.
     """
     n = I[I_N]
-    tick = I[I_TICK]
+    spt = I[I_SPT]
+    tick = I[I_STEP0] // spt
+    sub_step = I[I_STEP0] % spt
     state, work = _layout(W, I, n)
     (q, v, st, mp, jp, cx, cp, cs, gpj, gsj, tau_ext, jac, p0, kp, u_in, i_cmd, w_ref_slot, acc, lam_warm, minv,
      tp, tpj, ts, q_enc, enc_res) = state
     q0, f, a, A, b, lo, hi, lam, mw, beta, kb, tmfix, kd, low, col, tw, stuck, jk, idx, free = work
-    if I[I_CTRL] != 0:
-        tracker_tick(tp, tpj, ts, q_enc, q_ref[tick], qd_ref[tick], g_c, Mc, i_cmd, tw)
+    if I[I_CTRL] != 0 and sub_step == 0:
+        tracker_tick(tp, tpj, ts, q_enc, refs[0, tick], refs[1, tick], g_c, Mc, i_cmd, tw)
         w_ref_slot[0] = tp[TP_MOTOR]
     w_ref = w_ref_slot[0]
     for i in range(n):  # Pinocchio's CRBA fills the upper triangle only
@@ -502,12 +504,13 @@ def run_tick(W, I, M, h, g_c, Mc, log, q_imp, v_imp, q_ref, qd_ref, q_enc_log):
     q0[:] = q
     if mp[MP_SOURCE] != 0.0:
         st[ST_OMEGA] = w_ref
-    row = arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
-                    u_in, i_cmd, w_ref, q_imp, v_imp, acc, lam_warm, f, a, stuck, A, b, lo, hi, lam, mw,
-                    jk, beta, kb, tmfix, free, kd, int(mp[MP_STEPS]), log, I[I_ROW], I[I_LOG_EVERY],
-                    I[I_STEP0], lam_max)
+    steps = int(mp[MP_STEPS])
+    I[I_ROW] = arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
+                         u_in, i_cmd, w_ref, imposed[0, sub_step:], imposed[1, sub_step:], acc, lam_warm, f, a, stuck, A,
+                         b, lo, hi, lam, mw, jk, beta, kb, tmfix, free, kd, steps, log, I[I_ROW],
+                         I[I_LOG_EVERY], I[I_STEP0], lam_max)
+    I[I_STEP0] += steps
     for k in range(n):
         q_enc[k] = np.floor(q[k] / enc_res[k] + 0.5) * enc_res[k]
         if tick + 1 < q_enc_log.shape[0]:
             q_enc_log[tick + 1, k] = q_enc[k]
-    return row

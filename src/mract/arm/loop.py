@@ -158,30 +158,28 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
     q_enc_log = np.zeros((n_ticks, n))
     q_enc[:] = np.floor(q / enc_res + 0.5) * enc_res
     t_plant = np.arange(steps) * dt
-    q_imp = np.zeros((steps, n))
-    v_imp = np.zeros((steps, n))
+    imposed = np.zeros((2, steps, n))  # q, q' of prescribed joints at the tick's plant steps
     prescribed = [k for k, m in enumerate(modes) if m == "prescribed"]
     compiled = isinstance(controller, JointTracker)
     if compiled:
-        ref_q, ref_qd = controller.references(tick_t)
+        refs = np.stack(controller.references(tick_t))
         tp[:], tpj[:], ts[:] = controller.tp, controller.tpj, controller.ts
         cm, cd = controller.model.model, controller.model.data
         w_ref[0] = tp[TP_MOTOR]
     else:
-        ref_q = ref_qd = np.zeros((n_ticks, n))
+        refs = np.zeros((2, n_ticks, n))
     gravity_needed = compiled and tp[TP_GRAVITY] != 0.0
     scaled = compiled and tp[TP_SCALED] != 0.0
     pin, pm, pd = model.pin, model.model, model.data
-    crba, nle = pin.crba, pin.nonLinearEffects
+    crba, nle, gravity = pin.crba, pin.nonLinearEffects, pin.computeGeneralizedGravity
     sub_ticks = steps if refresh_every_step else 1
     q_enc_log[0] = q_enc
-    whole = (q_imp, v_imp)
-    ints[K.I_LOG_EVERY], ints[K.I_LAMBDA] = log_every, want_lambda
+    ints[K.I_LOG_EVERY], ints[K.I_LAMBDA], ints[K.I_CTRL], ints[K.I_SPT] = log_every, want_lambda, compiled, steps
     run_tick = K.run_tick
     for tick in range(n_ticks):
         if compiled:
             if gravity_needed:
-                g_c = pin.computeGeneralizedGravity(cm, cd, q_enc)
+                g_c = gravity(cm, cd, q_enc)
             if scaled:
                 Mc = crba(cm, cd, q_enc)  # upper triangle, as the tracker reads it
         else:
@@ -190,20 +188,16 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
             text[:] = _vector(tau_ext, tick_t[tick], n, "tau_ext")
         if prescribed:
             qm, vm = motion(tick_t[tick] + (t_plant + dt))
-            q_imp[:, prescribed] = np.asarray(qm)[:, prescribed]
-            v_imp[:, prescribed] = np.asarray(vm)[:, prescribed]
-        ints[K.I_TICK] = tick
-        for sub in range(sub_ticks):
+            imposed[0][:, prescribed] = np.asarray(qm)[:, prescribed]
+            imposed[1][:, prescribed] = np.asarray(vm)[:, prescribed]
+        for _ in range(sub_ticks):
             M = crba(pm, pd, q)  # upper triangle; the kernel mirrors it
             h = nle(pm, pd, q, v)
             if contact is not None:
                 jac[:] = pin.computeFrameJacobian(pm, pd, q, model.tool, pin.LOCAL_WORLD_ALIGNED)[:3]
                 pin.updateFramePlacements(pm, pd)
                 p0[:] = pd.oMf[model.tool].translation
-            imp = whole if sub == 0 else (q_imp[sub:], v_imp[sub:])
-            ints[K.I_STEP0] = tick * steps + sub
-            ints[K.I_CTRL] = compiled and sub == 0
-            ints[K.I_ROW] = run_tick(W, ints, M, h, g_c, Mc, log, imp[0], imp[1], ref_q, ref_qd, q_enc_log)
+            run_tick(W, ints, M, h, g_c, Mc, log, imposed, refs, q_enc_log)
     if compiled:
         controller.ts[:] = ts
     row = ints[K.I_ROW]
