@@ -9,7 +9,9 @@ instead; the benchmark reports the largest joint angle and speed differences bet
 the same run. Pinned to one CPU core; JIT compilation is excluded by a warm-up run.
 
 Prints a human summary, then JSON last.
-Usage: python benchmarks/arm_throughput.py [--duration 10] [--reference-duration 3]
+The timed run is repeated (`--repeat`, default 3): `realtime_factor` is the median by wall clock,
+`realtime_factor_best` the best, `realtime_factor_cpu_time` the median by CPU time.
+Usage: python benchmarks/arm_throughput.py [--duration 10] [--repeat 3] [--reference-duration 3]
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ def run(model, duration, every_step=False):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--reference-duration", type=float, default=3.0)
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
@@ -53,7 +56,10 @@ def main():
     model = ArmModel(load_arm("cobot-5dof"))
     run(model, 0.05)
     run(model, 0.05, every_step=True)
-    res, wall, cpu = run(model, args.duration)
+    timed = [run(model, args.duration) for _ in range(max(1, args.repeat))]
+    walls = sorted(t[1] for t in timed)
+    cpus = sorted(t[2] for t in timed)
+    wall, cpu = walls[len(walls) // 2], cpus[len(cpus) // 2]
     rtf = args.duration / wall
     short, _, _ = run(model, args.reference_duration)
     ref, wall_ref, _ = run(model, args.reference_duration, every_step=True)
@@ -64,7 +70,9 @@ def main():
         "scenario": "cobot-tracking, 5 joints free, 10 kHz plant, 1 kHz compiled tracker",
         "sim_s": args.duration,
         "wall_s": wall,
+        "repeat": len(timed),
         "realtime_factor": rtf,
+        "realtime_factor_best": args.duration / walls[0],
         "cpu_s": cpu,
         "realtime_factor_cpu_time": args.duration / cpu,  # the same run by CPU time (less sensitive to load)
         "per_step_refresh_realtime_factor": args.reference_duration / wall_ref,
