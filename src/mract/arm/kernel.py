@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from numpy.lib.stride_tricks import as_strided
 
 from mract.arm.control import N_TP, N_TPJ, N_TS, TP_MOTOR, tracker_tick
 from mract.arm.lcp import solve_box_lcp
@@ -51,6 +50,7 @@ N_KP = 6
 ACC_VIN, ACC_EXCESS = 0, 1
 
 MAX_EVENTS = 16
+JACOBI_SWEEPS = 30  # cyclic Jacobi converges quadratically: 5 x 5 blocks take 4-6 sweeps
 BREAK_TOL = 1e-9  # rad/s^2: a stuck clutch at its bound breaks loose only on a real slip acceleration
 
 
@@ -143,7 +143,7 @@ def _log_row(n, q, v, st, cs, M, acc, lam_max, log, row):
         log[row, col + 3] = cs[c, CS_MODE]
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
               u_in, i_cmd, w_ref, q_imp, v_imp, acc, lam_warm, f, a, stuck, A, b, lo, hi, lam, mw,
               jk, beta, kb, tmfix, free, kd, steps, log, row, log_every, step0, lam_max):
@@ -365,14 +365,6 @@ def _take(W, o, size):
 
 
 @njit(cache=True, inline="always")
-def _mat(x, rows, cols):
-    """x (contiguous, rows * cols) as a rows x cols matrix: as_strided costs nothing where reshape costs
-    ~30 ns a call (a tick builds 16 matrices); the hottest tables (cp, cs, minv) keep reshape, whose
-    C-contiguous type indexes faster in the plant steps."""
-    return as_strided(x, shape=(rows, cols), strides=(cols * x.itemsize, x.itemsize))
-
-
-@njit(cache=True, inline="always")
 def _layout(W, I, n):
     """(state views of W, work views of W and I); raises if W or I does not have the layout's size."""
     nc = 2 * n
@@ -426,12 +418,12 @@ def _layout(W, I, n):
     free, oi = _take(I, oi, n)
     if o != W.shape[0] or oi != I.shape[0]:
         raise ValueError("arm workspace: size does not match the layout")
-    state = (q, v, st, mp, _mat(jp, n, N_JP), _mat(cx, nc, N_CX), cp.reshape((nc, N_CP)),
-             cs.reshape((nc, N_CS)), _mat(gpj, n, N_GP), _mat(gsj, n, N_GS), tau_ext, _mat(jac, 3, n),
-             p0, kp, u_in, i_cmd, w_ref, _mat(acc, n, 2), lam_warm, minv.reshape((n + 1, n + 1)), tp,
-             _mat(tpj, n, N_TPJ), _mat(ts, N_TS, n), q_enc, enc_res)
-    work = (q0, f, a, _mat(A, nc, nc), b, lo, hi, lam, _mat(mw, n + 1, nc), beta, kb, tmfix, kd,
-            _mat(low, n, n), col, _mat(tw, 3, n), stuck, jk, idx, free)
+    state = (q, v, st, mp, jp.reshape((n, N_JP)), cx.reshape((nc, N_CX)), cp.reshape((nc, N_CP)),
+             cs.reshape((nc, N_CS)), gpj.reshape((n, N_GP)), gsj.reshape((n, N_GS)), tau_ext, jac.reshape((3, n)),
+             p0, kp, u_in, i_cmd, w_ref, acc.reshape((n, 2)), lam_warm, minv.reshape((n + 1, n + 1)), tp,
+             tpj.reshape((n, N_TPJ)), ts.reshape((N_TS, n)), q_enc, enc_res)
+    work = (q0, f, a, A.reshape((nc, nc)), b, lo, hi, lam, mw.reshape((n + 1, nc)), beta, kb, tmfix, kd,
+            low.reshape((n, n)), col, tw.reshape((3, n)), stuck, jk, idx, free)
     return state, work
 
 
@@ -454,6 +446,61 @@ def workspace_views(W, I):
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
+def _lambda_max(M, jp, n, work):
+    """Largest eigenvalue of the free-joint block of M (eq. 15's lambda_max(M)), by cyclic Jacobi
+    rotations in the n x n work array (no allocation, so it runs inside the reference-count-free tick;
+    agrees with LAPACK's eigvalsh to rounding, tests/arm/test_arm_kernel.py)."""
+    nf = 0
+    for i in range(n):
+        if jp[i, JP_MODE] != J_FREE:
+            continue
+        jj = 0
+        for j in range(n):
+            if jp[j, JP_MODE] != J_FREE:
+                continue
+            work[nf, jj] = M[i, j]
+            jj += 1
+        nf += 1
+    if nf == 0:
+        return 0.0
+    for _ in range(JACOBI_SWEEPS):
+        off = 0.0
+        diag = 0.0
+        for p in range(nf):
+            diag += work[p, p] * work[p, p]
+            for r in range(p + 1, nf):
+                off += work[p, r] * work[p, r]
+        if off <= 1e-32 * diag:
+            break
+        for p in range(nf - 1):
+            for r in range(p + 1, nf):
+                apr = work[p, r]
+                if apr == 0.0:
+                    continue
+                theta = (work[r, r] - work[p, p]) / (2.0 * apr)
+                t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                sn = t * c
+                for k in range(nf):
+                    if k != p and k != r:
+                        akp = work[k, p]
+                        akr = work[k, r]
+                        work[k, p] = work[p, k] = c * akp - sn * akr
+                        work[k, r] = work[r, k] = sn * akp + c * akr
+                work[p, p] -= t * apr
+                work[r, r] += t * apr
+                work[p, r] = work[r, p] = 0.0
+    lam = work[0, 0]
+    for p in range(1, nf):
+        lam = max(lam, work[p, p])
+    return lam
+
+
+# no reference counting in the tick (_nrt=False): the atomic increments and decrements on every view
+# and array argument of the inlined helpers cost more than the arithmetic; nothing here allocates
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def run_tick(W, I, M, h, g_c, Mc, log, imposed, refs, q_enc_log):
     """mp[MP_STEPS] plant steps on the workspace W, I (`_layout`) from plant step I[I_STEP0] on, with
     the model terms from Pinocchio (M and bias h at q for the plant, g_c and Mc at q_enc for the
@@ -480,28 +527,9 @@ def run_tick(W, I, M, h, g_c, Mc, log, imposed, refs, q_enc_log):
         for j in range(i):
             M[i, j] = M[j, i]
     free_inverse(M, jp, mp, n, minv, idx, low, col)
-    lam_max = 0.0
-    if I[I_LAMBDA] != 0:
-        # largest eigenvalue of the free-joint block (eq. 15's lambda_max(M))
-        nf = 0
-        for k in range(n):
-            if jp[k, JP_MODE] == J_FREE:
-                nf += 1
-        sub = np.empty((nf, nf))
-        ii = 0
-        for i in range(n):
-            if jp[i, JP_MODE] != J_FREE:
-                continue
-            jj = 0
-            for j in range(n):
-                if jp[j, JP_MODE] != J_FREE:
-                    continue
-                sub[ii, jj] = M[i, j]
-                jj += 1
-            ii += 1
-        if nf > 0:
-            lam_max = np.linalg.eigvalsh(sub)[-1]
-    q0[:] = q
+    lam_max = _lambda_max(M, jp, n, low) if I[I_LAMBDA] != 0 else 0.0  # low: free after free_inverse
+    for k in range(n):
+        q0[k] = q[k]
     if mp[MP_SOURCE] != 0.0:
         st[ST_OMEGA] = w_ref
     steps = int(mp[MP_STEPS])
