@@ -31,36 +31,47 @@ CRITERIA = ("aic", "bic", "validation")
 
 
 @njit(cache=True)
-def _free_run(a: np.ndarray, b: np.ndarray, nk: int, u: np.ndarray, y: np.ndarray, start: int) -> np.ndarray:
-    """y[t] = -sum a_i y[t-i] + sum b_j u[t-nk-j+1] for t >= start; y[:start] given; y, u = 0 before 0."""
+def free_run(a: np.ndarray, b: np.ndarray, nk: int, U: np.ndarray, y: np.ndarray, start: int,
+             d: float = 0.0) -> np.ndarray:
+    """y[t] = d - sum_i a_i y[t-i] + sum_k sum_j b[j, k] u_j[t-nk-k] for t >= start, in place; y[:start]
+    given; y = u = 0 before sample 0. b: (inputs, nb); U: (samples, inputs). Both ARX models run on it."""
     na = a.shape[0]
-    nb = b.shape[0]
-    for t in range(start, u.shape[0]):
-        acc = 0.0
+    nb = b.shape[1]
+    for t in range(start, U.shape[0]):
+        acc = d
         for i in range(na):
             if t - 1 - i >= 0:
                 acc -= a[i] * y[t - 1 - i]
-        for j in range(nb):
-            k = t - nk - j
-            if k >= 0:
-                acc += b[j] * u[k]
+        for k in range(nb):
+            s = t - nk - k
+            if s >= 0:
+                dot = 0.0
+                for j in range(U.shape[1]):
+                    dot += b[j, k] * U[s, j]
+                acc += dot
         y[t] = acc
     return y
 
 
-def _lag(na: int, nb: int, nk: int) -> int:
+def lag(na: int, nb: int, nk: int) -> int:
     """First sample index whose regressors all lie inside the data."""
     return max(na, nk + nb - 1, 0)
 
 
-def arx_regressors(u: np.ndarray, y: np.ndarray, na: int, nb: int, nk: int = 1, start: int | None = None):
-    """Regressor matrix ``Phi`` and target ``y[start:]`` of eq. 6: rows ``[-y(t-1..t-na), u(t-nk..)]``."""
-    u = np.asarray(u, dtype=float)
+def regressors(U: np.ndarray, y: np.ndarray, na: int, nb: int, nk: int = 1, start: int | None = None,
+               offset: bool = False):
+    """Regressor matrix ``Phi`` and target ``y[start:]`` of eq. 6 with inputs U (samples x inputs):
+    rows ``[-y(t-1..t-na), u_1(t-nk..t-nk-nb+1), ..., u_m(..)]``, and a column of ones with ``offset``."""
+    U = np.asarray(U, dtype=float)
+    U = U[:, None] if U.ndim == 1 else U
     y = np.asarray(y, dtype=float)
-    s = _lag(na, nb, nk) if start is None else start
+    s = lag(na, nb, nk) if start is None else start
     n = y.size
     cols = [-y[s - i:n - i] for i in range(1, na + 1)]
-    cols += [u[s - nk - j:n - nk - j] for j in range(nb)]
+    for j in range(U.shape[1]):
+        cols += [U[s - nk - k:n - nk - k, j] for k in range(nb)]
+    if offset:
+        cols.append(np.ones(n - s))
     phi = np.column_stack(cols) if cols else np.empty((n - s, 0))
     return phi, y[s:]
 
@@ -102,7 +113,7 @@ class ArxModel:
 
     @property
     def lag(self) -> int:
-        return _lag(self.na, self.nb, self.nk)
+        return lag(self.na, self.nb, self.nk)
 
     @property
     def dc_gain(self) -> float:
@@ -130,8 +141,8 @@ class ArxModel:
                 raise InputError("arx.y0", y0.size, f"{self.na} initial outputs (na)")
             start = min(self.na, u.size)
             y[:start] = y0[:start]
-        return _free_run(np.asarray(self.a, dtype=float), np.asarray(self.b, dtype=float), int(self.nk), u, y,
-                         start)
+        return free_run(np.asarray(self.a, dtype=float), np.asarray(self.b, dtype=float)[None, :], int(self.nk),
+                        u[:, None], y, start)
 
     def predict(self, u, y) -> np.ndarray:
         """One-step-ahead prediction from measured ``y`` and ``u``; NaN for the first ``lag`` samples."""
@@ -139,7 +150,7 @@ class ArxModel:
         y = np.asarray(y, dtype=float)
         out = np.full(y.size, np.nan)
         if y.size > self.lag:
-            phi, _ = arx_regressors(u, y, self.na, self.nb, self.nk)
+            phi, _ = regressors(u, y, self.na, self.nb, self.nk)
             out[self.lag:] = phi @ np.r_[self.a, self.b]
         return out
 
@@ -189,9 +200,9 @@ def fit_arx(u, y, na: int = 2, nb: int = 2, nk: int = 1, dt: float = 1.0, start:
     na, nb, nk = int(na), int(nb), int(nk)
     u = np.asarray(u, dtype=float)
     y = np.asarray(y, dtype=float)
-    s = _lag(na, nb, nk) if start is None else int(start)
+    s = lag(na, nb, nk) if start is None else int(start)
     _check_data(u, y, s + na + nb + 1)
-    phi, target = arx_regressors(u, y, na, nb, nk, s)
+    phi, target = regressors(u, y, na, nb, nk, s)
     theta, *_ = np.linalg.lstsq(phi, target, rcond=None)
     return ArxModel(tuple(theta[:na]), tuple(theta[na:]), nk, float(dt))
 
@@ -234,7 +245,7 @@ def select_order(u, y, na_range: Iterable[int] = range(1, 5), nb_range: Iterable
             _check_orders(na, nb, nk)
     u = np.asarray(u, dtype=float)
     y = np.asarray(y, dtype=float)
-    L = max(_lag(na, nb, nk) for na in nas for nb in nbs)
+    L = max(lag(na, nb, nk) for na in nas for nb in nbs)
     pmax = max(nas) + max(nbs)
     _check_data(u, y, L + pmax + 2)
     table = []
@@ -243,7 +254,7 @@ def select_order(u, y, na_range: Iterable[int] = range(1, 5), nb_range: Iterable
         for na in nas:
             for nb in nbs:
                 m = fit_arx(u, y, na, nb, nk, dt, start=L)
-                phi, target = arx_regressors(u, y, na, nb, nk, L)
+                phi, target = regressors(u, y, na, nb, nk, L)
                 sigma2 = float(np.mean((target - phi @ np.r_[m.a, m.b]) ** 2))
                 p = na + nb
                 pen = 2.0 * p if crit == "aic" else p * math.log(n)

@@ -17,6 +17,8 @@ Model (paper A eq. 6 with several inputs and a constant):
   (roots reflected into the unit circle). statsmodels' ``SARIMAX`` with the ARX regressors as exog
   and MA(nc) errors is the same model and was tried first; on 6000 samples it took 17 s against
   0.3 s here, for the same coefficients to 1e-3, so the PEM is ours.
+
+Regressors and the free run are `mract.sysid.arx`'s (one implementation for both models).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mract.errors import InputError
+from mract.sysid.arx import free_run, lag, regressors
 from mract.sysid.device_models import nrmse
 
 METHODS = ("ols", "iv", "armax")
@@ -55,36 +58,26 @@ class MultiArxModel:
 
     @property
     def lag(self) -> int:
-        return max(self.na, self.nk + self.nb - 1, 0)
+        return lag(self.na, self.nb, self.nk)
 
     def theta(self) -> np.ndarray:
         return np.r_[self.a, np.ravel(self.b), self.d]
 
     def simulate(self, U, y0=None) -> np.ndarray:
         """Free run from the inputs ``U`` (samples x inputs); the first ``na`` outputs from ``y0`` if given."""
-        U = _as_matrix(U)
+        U = np.ascontiguousarray(_as_matrix(U))
         n = U.shape[0]
         y = np.zeros(n)
         start = 0
         if y0 is not None:
             start = min(self.na, n)
             y[:start] = np.asarray(y0, dtype=float)[:start]
-        a, b = np.asarray(self.a), np.asarray(self.b)
-        for t in range(start, n):
-            acc = self.d
-            for i in range(self.na):
-                if t - 1 - i >= 0:
-                    acc -= a[i] * y[t - 1 - i]
-            for k in range(self.nb):
-                s = t - self.nk - k
-                if s >= 0:
-                    acc += float(b[:, k] @ U[s])
-            y[t] = acc
-        return y
+        b = np.asarray(self.b, dtype=float).reshape(-1, self.nb)
+        return free_run(np.asarray(self.a, dtype=float).reshape(-1), b, int(self.nk), U, y, start, float(self.d))
 
     def predict(self, U, y) -> np.ndarray:
         """One-step-ahead prediction (NaN for the first ``lag`` samples)."""
-        phi, _ = regressors(_as_matrix(U), np.asarray(y, dtype=float), self.na, self.nb, self.nk)
+        phi, _ = regressors(U, y, self.na, self.nb, self.nk, offset=True)
         out = np.full(len(y), np.nan)
         out[self.lag:] = phi @ self.theta()
         return out
@@ -103,17 +96,6 @@ class MultiArxModel:
 def _as_matrix(U) -> np.ndarray:
     U = np.asarray(U, dtype=float)
     return U[:, None] if U.ndim == 1 else U
-
-
-def regressors(U: np.ndarray, y: np.ndarray, na: int, nb: int, nk: int, start: int | None = None):
-    """Rows ``[-y(t-1..t-na), u_1(t-nk..), ..., u_m(t-nk..), 1]`` and targets ``y[start:]``."""
-    s = max(na, nk + nb - 1, 0) if start is None else start
-    n = y.size
-    cols = [-y[s - i:n - i] for i in range(1, na + 1)]
-    for j in range(U.shape[1]):
-        cols += [U[s - nk - k:n - nk - k, j] for k in range(nb)]
-    cols.append(np.ones(n - s))
-    return np.column_stack(cols), y[s:]
 
 
 def _split_theta(theta, na, nb, m):
@@ -139,9 +121,7 @@ def fit(U, y, na: int = 2, nb: int = 2, nk: int = 1, dt: float = 1.0, offset: bo
     p = na + m * nb + 1
     if y.size < 3 * p + max(na, nk + nb):
         raise InputError("arx.data", y.size, f"at least {3 * p + max(na, nk + nb)} samples for this order")
-    phi, target = regressors(U, y, na, nb, nk)
-    if not offset:
-        phi = phi[:, :-1]
+    phi, target = regressors(U, y, na, nb, nk, offset=offset)
 
     def full(theta):
         return np.r_[theta, 0.0] if not offset else theta
@@ -152,9 +132,7 @@ def fit(U, y, na: int = 2, nb: int = 2, nk: int = 1, dt: float = 1.0, offset: bo
         for _ in range(2):
             a, b, d = _split_theta(full(theta), na, nb, m)
             ysim = MultiArxModel(a, b, nk, d, dt).simulate(U)
-            zeta, _ = regressors(U, ysim, na, nb, nk)
-            if not offset:
-                zeta = zeta[:, :-1]
+            zeta, _ = regressors(U, ysim, na, nb, nk, offset=offset)
             theta = np.linalg.solve(zeta.T @ phi, zeta.T @ target)
     if meth == "armax":
         theta, c = _pem_armax(phi, target, theta, int(nc))
