@@ -146,7 +146,7 @@ def _log_row(n, q, v, st, cs, M, acc, lam_max, log, row):
 @njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
               u_in, i_cmd, w_ref, q_imp, v_imp, acc, lam_warm, f, a, stuck, A, b, lo, hi, lam, mw,
-              jk, beta, kb, tmfix, free, kd, steps, log, row, log_every, step0, lam_max):
+              jk, beta, kb, tmfix, free, kd, lcp_f, lcp_i, steps, log, row, log_every, step0, lam_max):
     """Advance the arm by `steps` plant steps of mp[MP_DT] (see the module docstring), logging every
     `log_every`-th; f .. kd are work arrays. One call per tick: no per-step call overhead. Returns the row."""
     dt = mp[MP_DT]
@@ -255,7 +255,7 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
                     lo[i] = -cs[ci, CS_TM]
                     hi[i] = cs[ci, CS_TM]
                     lam[i] = min(max(lam_warm[ci], lo[i]), hi[i])
-                res = solve_box_lcp(A, b, lo, hi, lam, m)
+                res = solve_box_lcp(A, b, lo, hi, lam, m, lcp_f, lcp_i)
                 st[ST_SOLVES] += 1.0
                 if res > st[ST_RES]:
                     st[ST_RES] = res
@@ -411,11 +411,13 @@ def _layout(W, I, n):
     low, o = _take(W, o, n * n)
     col, o = _take(W, o, n)
     tw, o = _take(W, o, 3 * n)
+    lcp_f, o = _take(W, o, (nc + 3) * nc)
     oi = N_I
     stuck, oi = _take(I, oi, nc)
     jk, oi = _take(I, oi, nc)
     idx, oi = _take(I, oi, n)
     free, oi = _take(I, oi, n)
+    lcp_i, oi = _take(I, oi, 4 * nc)
     if o != W.shape[0] or oi != I.shape[0]:
         raise ValueError("arm workspace: size does not match the layout")
     state = (q, v, st, mp, jp.reshape((n, N_JP)), cx.reshape((nc, N_CX)), cp.reshape((nc, N_CP)),
@@ -423,7 +425,8 @@ def _layout(W, I, n):
              p0, kp, u_in, i_cmd, w_ref, acc.reshape((n, 2)), lam_warm, minv.reshape((n + 1, n + 1)), tp,
              tpj.reshape((n, N_TPJ)), ts.reshape((N_TS, n)), q_enc, enc_res)
     work = (q0, f, a, A.reshape((nc, nc)), b, lo, hi, lam, mw.reshape((n + 1, nc)), beta, kb, tmfix, kd,
-            low.reshape((n, n)), col, tw.reshape((3, n)), stuck, jk, idx, free)
+            low.reshape((n, n)), col, tw.reshape((3, n)), stuck, jk, idx, free, lcp_f.reshape((nc + 3, nc)),
+            lcp_i.reshape((4, nc)))
     return state, work
 
 
@@ -432,9 +435,9 @@ def workspace(n: int):
     nc = 2 * n
     size_w = (n * (5 + N_JP + N_GP + N_GS + 3 + 2 + N_TPJ + N_TS) + nc * (N_CX + N_CP + N_CS + 3)
               + N_ST + N_MP + 3 + N_KP + 1 + (n + 1) ** 2 + N_TP
-              + n * (8 + n) + nc * (nc + n + 8) + 2)  # the work arrays
+              + n * (8 + n) + nc * (nc + n + 8) + 2 + (nc + 3) * nc)  # the work arrays
     W = np.zeros(size_w)
-    I = np.zeros(N_I + 2 * nc + 2 * n, np.int64)
+    I = np.zeros(N_I + 2 * nc + 2 * n + 4 * nc, np.int64)
     I[I_N] = n
     return W, I
 
@@ -518,7 +521,7 @@ def run_tick(W, I, M, h, g_c, Mc, log, imposed, refs, q_enc_log):
     state, work = _layout(W, I, n)
     (q, v, st, mp, jp, cx, cp, cs, gpj, gsj, tau_ext, jac, p0, kp, u_in, i_cmd, w_ref_slot, acc, lam_warm, minv,
      tp, tpj, ts, q_enc, enc_res) = state
-    q0, f, a, A, b, lo, hi, lam, mw, beta, kb, tmfix, kd, low, col, tw, stuck, jk, idx, free = work
+    q0, f, a, A, b, lo, hi, lam, mw, beta, kb, tmfix, kd, low, col, tw, stuck, jk, idx, free, lcp_f, lcp_i = work
     if I[I_CTRL] != 0 and sub_step == 0:
         tracker_tick(tp, tpj, ts, q_enc, refs[0, tick], refs[1, tick], g_c, Mc, i_cmd, tw)
         w_ref_slot[0] = tp[TP_MOTOR]
@@ -535,7 +538,7 @@ def run_tick(W, I, M, h, g_c, Mc, log, imposed, refs, q_enc_log):
     steps = int(mp[MP_STEPS])
     I[I_ROW] = arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
                          u_in, i_cmd, w_ref, imposed[0, sub_step:], imposed[1, sub_step:], acc, lam_warm, f, a, stuck, A,
-                         b, lo, hi, lam, mw, jk, beta, kb, tmfix, free, kd, steps, log, I[I_ROW],
+                         b, lo, hi, lam, mw, jk, beta, kb, tmfix, free, kd, lcp_f, lcp_i, steps, log, I[I_ROW],
                          I[I_LOG_EVERY], I[I_STEP0], lam_max)
     I[I_STEP0] += steps
     for k in range(n):

@@ -26,29 +26,34 @@ MAX_PIVOTS = 40
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def _solve_free(A, rhs, free, m, lam):
-    """lam[free] = A_FF^-1 rhs_F by Gaussian elimination with complete pivoting.
+def _solve_free(A, rhs, free, m, lam, fw, iw):
+    """lam[free] = A_FF^-1 rhs_F by Gaussian elimination with complete pivoting (work arrays as
+    `solve_box_lcp`'s).
 
     A_FF may be singular (two stuck clutches that constrain the same motion, e.g. both clutches of a
     joint with the motor at rest): pivots below 1e-13 of the largest are dropped and their unknowns
     set to zero, which gives one exact solution of the consistent system (the torque split between
     such clutches is not determined by the dynamics; the accelerations are).
     """
-    idx = np.empty(m, np.int64)
+    cap = fw.shape[1]
+    idx = iw[0]
+    col = iw[1]
     nf = 0
     for i in range(m):
-        if free[i]:
+        if free[i] != 0:
             idx[nf] = i
             nf += 1
     if nf == 0:
         return
-    a = np.empty((nf, nf))
-    r = np.empty(nf)
+    a = fw  # its top-left nf x nf block
+    r = fw[cap]
+    x = fw[cap + 1]
     for i in range(nf):
         r[i] = rhs[idx[i]]
         for j in range(nf):
             a[i, j] = A[idx[i], idx[j]]
-    col = np.arange(nf)
+    for i in range(nf):
+        col[i] = i
     scale = 0.0
     for i in range(nf):
         scale = max(scale, abs(a[i, i]))
@@ -76,7 +81,8 @@ def _solve_free(A, rhs, free, m, lam):
                 for j in range(p, nf):
                     a[i, j] -= f * a[p, j]
                 r[i] -= f * r[p]
-    x = np.zeros(nf)
+    for p in range(nf):
+        x[p] = 0.0
     for p in range(rank - 1, -1, -1):
         acc = r[p]
         for j in range(p + 1, rank):
@@ -101,10 +107,12 @@ def lcp_residual(A, b, lo, hi, lam, m):
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def solve_box_lcp(A, b, lo, hi, lam, m):
+def solve_box_lcp(A, b, lo, hi, lam, m, fw, iw):
     """Solve the box LCP above in place in lam[:m]; returns the residual (N m).
 
     lam holds a warm start on entry (zeros are fine). A is symmetric positive semidefinite.
+    fw (cap + 3, cap) floats and iw (4, cap) ints, cap >= m, are work arrays (workspace): the solver
+    allocates nothing, so it runs inside the arm's reference-count-free tick.
     """
     for _ in range(PGS_SWEEPS):
         for i in range(m):
@@ -113,20 +121,21 @@ def solve_box_lcp(A, b, lo, hi, lam, m):
                 r -= A[i, j] * lam[j]
             lam[i] = min(max(lam[i] + r / A[i, i], lo[i]), hi[i])
     # side of each unknown: 0 interior, +1 at hi, -1 at lo
-    side = np.zeros(m, np.int64)
+    side = iw[2]
     for i in range(m):
+        side[i] = 0
         scale = 1e-12 * max(1.0, hi[i] - lo[i])
         if lam[i] >= hi[i] - scale:
             side[i] = 1
         elif lam[i] <= lo[i] + scale:
             side[i] = -1
-    free = np.empty(m, np.bool_)
-    rhs = np.empty(m)
+    free = iw[3]
+    rhs = fw[fw.shape[1] + 2]
     best_bad = m + 1
     stalled = 0
     for _ in range(MAX_PIVOTS):
         for i in range(m):
-            free[i] = side[i] == 0
+            free[i] = 1 if side[i] == 0 else 0
             if side[i] == 1:
                 lam[i] = hi[i]
             elif side[i] == -1:
@@ -134,10 +143,10 @@ def solve_box_lcp(A, b, lo, hi, lam, m):
         for i in range(m):
             r = b[i]
             for j in range(m):
-                if not free[j]:
+                if free[j] == 0:
                     r -= A[i, j] * lam[j]
             rhs[i] = r
-        _solve_free(A, rhs, free, m, lam)
+        _solve_free(A, rhs, free, m, lam, fw, iw)
         bad = 0
         first = -1
         for i in range(m):
