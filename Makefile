@@ -37,6 +37,7 @@ firmware-host:
 bench: $(STAMP)
 	$(PY) benchmarks/design_throughput.py
 	$(PY) benchmarks/monte_carlo.py
+	$(PY) benchmarks/arm_throughput.py
 	$(PY) benchmarks/sim_throughput.py
 
 # mutation testing of the clutch law, the joint mechanics and the kernel's joint step (docs/testing.md);
