@@ -130,3 +130,75 @@ def test_reference_map_within_its_bound(mra):
         flt = mp.inverse(r * 2.0 ** -fx.W16) / lsb * 2.0 ** fx.H_FRAC
         worst = max(worst, abs(fixed - flt))
     assert worst <= bound < 2.0 ** fx.H_FRAC  # in Q12 code units: below one code
+
+
+MRACT_SCALE = {"v_ref": 2 ** -12, "v_s": 2 ** -12, "i_ff": 2 ** -14, "i_cmd": 2 ** -14, "integ": 2 ** -28, "x_s": 2 ** -28}
+
+
+def _open_loop(models, refs, codes):
+    """The integer chain and the float mract controller on the same Hall codes and Q15.16
+    references; every tick within fx_bounds.MractBound. Returns per output (max error, max
+    bound, max error/bound)."""
+    import numpy as np
+
+    from mract.control.c_fixed import CFixedMract
+    from mract.control.fx_bounds import MractBound
+    from mract.control.torque import MractController
+
+    n, dt = len(refs), models.dt
+    ref = lambda t: refs[np.minimum(np.round(np.asarray(t) / dt).astype(int), n - 1)]
+    cf = CFixedMract(models, ref, 0.0, backend="python", adc_bits=16)
+    b = MractBound(cf.params, MractController(models, ref, 0.0, gains=cf.gains), cf.adc.lsb_V)
+    chain = fx.MractFx(cf.params)
+    worst = {k: [0.0, 0.0, 0.0] for k in MRACT_SCALE}
+    for k in range(n):
+        out = dict(zip(fx.MractFx.OUTPUTS, chain.row(int(codes[k]), fx.to_q(refs[k], fx.W16, 32))))
+        bd = b.step(k * dt, int(codes[k]))
+        for name, s in MRACT_SCALE.items():
+            err = abs(out[name] * s - bd[name + "_f"])
+            assert err <= bd[name], (k, name, err, bd[name])
+            w = worst[name]
+            w[0], w[1], w[2] = max(w[0], err), max(w[1], bd[name]), max(w[2], err / bd[name] if bd[name] else 0.0)
+    return worst
+
+
+def _hall_range(models, lsb=5.0 / 65535):
+    import numpy as np
+
+    x = np.asarray(models.torque_of_hall.x) / lsb
+    return float(x.min()), float(x.max())
+
+
+def test_open_loop_within_the_bound_smooth_references(mra):
+    """Two sines over the identified range and a random walk of Hall codes: the lead, the branch
+    inverse, the creep inverse, both low-passes and the PI stay within their running bounds; the
+    reference map's and the integrator's bounds are attained to >= 20 % (measured 39 %, 53 %)."""
+    import numpy as np
+
+    act, models = mra
+    rng = np.random.default_rng(3)
+    t = np.arange(1500) * models.dt
+    refs = np.round((90 + 40 * np.sin(2 * np.pi * 1.3 * t) + 20 * np.sin(2 * np.pi * 7 * t + 1)) * 65536) / 65536
+    lo, hi = _hall_range(models)
+    codes = np.clip(np.cumsum(rng.integers(-20, 21, t.size)) + (lo + hi) / 2, lo, hi).round()
+    w = _open_loop(models, refs, codes)
+    assert w["v_ref"][2] >= 0.2 and w["integ"][2] >= 0.2
+    assert w["v_s"][1] < 4.0 and w["i_ff"][1] < 0.02  # codes, A
+
+
+def test_open_loop_within_the_bound_steps_and_windup(mra):
+    """Reference steps of up to 100 N m (the lead's dv saturates at its s32 range, 2^19 codes/s:
+    the bound carries the float value's excess) with the Hall reading held at the bottom of its
+    range (the PI winds up to +i_max), then released to the top."""
+    import numpy as np
+
+    act, models = mra
+    n = 1500
+    refs = np.where(np.arange(n) // 250 % 2 == 0, 20.0, 120.0)
+    lo, hi = _hall_range(models)
+    codes = np.where(np.arange(n) < 1000, lo, hi).round()
+    w = _open_loop(models, refs, codes)
+    assert w["v_ref"][1] < 0.05
+    # the saturated lead is where the integer chain departs from float (v_s by ~3.8e5 codes, i_ff by
+    # ~3 A on a step, measured); the bound, carrying the excess, is attained to >= 30 % there
+    assert w["v_s"][0] > 1e4 and w["v_s"][2] >= 0.3
