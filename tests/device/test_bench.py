@@ -41,7 +41,7 @@ def test_bench_uploads_and_records_telemetry(elf, tmp_path):
 
 
 @needs_qemu
-def test_lockstep_bench_runs_only_paper_a(elf, tmp_path):
+def test_lockstep_bench_refuses_a_chain_without_a_plant(elf, tmp_path):
     from mract.control.fixed_point import CoilParams
 
     p = tmp_path / "coil.toml"
@@ -49,6 +49,41 @@ def test_lockstep_bench_runs_only_paper_a(elf, tmp_path):
     assert controller_file.load(p)[1] == list(range(1, 12))
     res = runner.invoke(app, ["bench", "--device", f"qemu:{elf}", "--controller", str(p), "--out", str(tmp_path)])
     assert isinstance(res.exception, InputError) and res.exception.field == "controller.chain"
+    res = runner.invoke(app, ["bench", "--device", f"qemu:{elf}", "--chain", "paper-z", "--out", str(tmp_path)])
+    assert isinstance(res.exception, InputError) and res.exception.field == "--chain"
+
+
+@needs_qemu
+def test_lockstep_bench_closes_the_mract_chain_in_qemu(elf, tmp_path):
+    """mract's chain (maps and all) compiled for ARM closes the loop on the virtual torque bench;
+    its saved controller.toml (the maps flattened) uploads again and gives the same run."""
+    args = ["bench", "--device", f"qemu:{elf}", "--chain", "mract", "--config", "dasa-hall", "--duration", "0.1",
+            "--reference", "sine:amp=1,offset=4,freq=2"]
+    res = runner.invoke(app, args + ["--out", str(tmp_path / "a")])
+    assert res.exit_code == 0, res.output
+    assert "chain: mract" in res.output and "device_frames_rejected: 0" in res.output
+    t = pd.read_parquet(tmp_path / "a" / "telemetry.parquet")
+    assert len(t) == 50 and set(t["state"]) == {1} and t["step_insns"].min() > 0
+    assert 0 < t["i_cmd_q"].iloc[10:].abs().max() < 32768  # past the start-up: tracking, off the 2 A limit
+    res = runner.invoke(app, args[:-4] + ["--duration", "0.1", "--reference", "sine:amp=1,offset=4,freq=2",
+                                          "--out", str(tmp_path / "b"), "--controller",
+                                          str(tmp_path / "a" / "controller.toml")])
+    assert res.exit_code == 0, res.output
+    t2 = pd.read_parquet(tmp_path / "b" / "telemetry.parquet")
+    assert t2["i_cmd_q"].tolist() == t["i_cmd_q"].tolist()
+
+
+@needs_qemu
+def test_lockstep_bench_closes_paper_c_chain_in_qemu(elf, tmp_path):
+    """Paper C's chain (velocity PI, allocation, both coil loops, eq. 15) on the antagonistic joint."""
+    res = runner.invoke(app, ["bench", "--device", f"qemu:{elf}", "--chain", "paper-c", "--duration", "0.1",
+                              "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "chain: paper-c" in res.output and "device_frames_rejected: 0" in res.output
+    t = pd.read_parquet(tmp_path / "telemetry.parquet")
+    assert len(t) == 100 and set(t["state"]) == {1} and t["step_insns"].min() > 0
+    assert t["velocity_rad_s"].iloc[-1] > 0.03  # the joint follows the +0.06 rad/s half-period
+    assert (t["duty0_q"].abs() <= 16384).all() and t["i0_ref_q"].max() > t["i1_ref_q"].max()
 
 
 @needs_qemu

@@ -25,14 +25,18 @@ def register(app: typer.Typer) -> None:
               controller: Optional[Path] = typer.Option(None, "--controller",
                                                         help="controller.toml to upload: integer blocks (chain = ...), or "
                                                         "`mract tune`'s gains, converted (default: derived)"),
-              config: str = typer.Option("dasa-hall", "--config", help="actuator (virtual plant, identification)"),
-              reference: str = typer.Option("sine:amp=2,offset=5,freq=1", "--reference", help="torque reference"),
+              chain: Optional[str] = typer.Option(None, "--chain", help="paper-a | mract | paper-c: the chain whose "
+                                                  "block is derived (default: the controller.toml's, else paper-a)"),
+              config: Optional[str] = typer.Option(None, "--config", help="virtual plant (default per chain: "
+                                                   "dasa-hall, mra-150, antagonistic-joint)"),
+              reference: Optional[str] = typer.Option(None, "--reference", help="torque reference, N m (paper-c: "
+                                                      "joint velocity, rad/s); default per chain"),
               duration: float = typer.Option(2.0, "--duration", help="seconds of control"),
               out: Path = typer.Option(Path("out/bench"), "--out", help="output directory")):
         """Upload a controller to a device and run it; telemetry to OUT/telemetry.parquet."""
         from mract.device.session import run_bench
 
-        summary = run_bench(device, controller, config, reference, duration, out, progress=_progress)
+        summary = run_bench(device, controller, config, reference, duration, out, progress=_progress, chain=chain)
         sys.stderr.write("\n")
         for k, v in summary.items():
             typer.echo(f"{k}: {v}")

@@ -28,15 +28,22 @@ INT32 = (-(2 ** 31), 2 ** 31 - 1)
 
 
 def chain_fields(chain: str) -> list[tuple[str, int]]:
-    """(field, word count) of a chain's block, in order."""
-    from mract.control.fixed_point import CoilParams, PaperAParams, PaperCParams
+    """(field, word count) of a chain's block, in order (the C struct's words; the mract chain's
+    maps flattened as `<map>_n`, `<map>_y`, `<map>_x`, `<map>_s`, `<map>_s_f`)."""
+    from mract.control.fixed_point import MAP_MAX, CoilParams, FxMap, MractParams, PaperAParams, PaperCParams
 
-    # the flat blocks (the mract chain's maps are uploaded from the host's converter only)
-    blocks = {"paper-a": PaperAParams, "paper-c": PaperCParams, "coil": CoilParams}
+    blocks = {"paper-a": PaperAParams, "mract": MractParams, "paper-c": PaperCParams, "coil": CoilParams}
     if chain not in blocks:
         raise InputError("controller.chain", chain, "one of " + ", ".join(blocks))
     sizes = {"poly_c": 5, "poly_f": 5, "arx_a": 4, "arx_b": 4}
-    return [(f.name, sizes.get(f.name, 1)) for f in fields(blocks[chain])]
+    per_map = {"n": 1, "y": MAP_MAX, "x": MAP_MAX, "s": MAP_MAX - 1, "s_f": MAP_MAX - 1}
+    out = []
+    for f in fields(blocks[chain]):
+        if f.type in (FxMap, "FxMap"):
+            out += [(f"{f.name}_{g.name}", per_map[g.name]) for g in fields(FxMap)]
+        else:
+            out.append((f.name, sizes.get(f.name, 1)))
+    return out
 
 
 def _word(field: str, v) -> int:
@@ -89,10 +96,10 @@ def load(path: str | Path) -> tuple[str, list[int], list[int] | None]:
 
 
 def dumps(chain: str, params, header: str = "") -> str:
-    """A controller.toml for a parameter dataclass (e.g. fixed_point.PaperAParams)."""
+    """A controller.toml for a parameter dataclass (e.g. fixed_point.PaperAParams; MractParams'
+    maps as their flattened fields)."""
     lines = [f"# {s}" for s in header.splitlines()] + [f'chain = "{chain}"', "", "[params]"]
-    for f in fields(params):
-        v = getattr(params, f.name)
+    for name, v in params.to_dict().items():  # field order; the mract chain's maps flattened
         text = "[" + ", ".join(str(int(x)) for x in v) + "]" if isinstance(v, (list, tuple)) else str(int(v))
-        lines.append(f"{f.name} = {text}")
+        lines.append(f"{name} = {text}")
     return "\n".join(lines) + "\n"

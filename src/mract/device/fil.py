@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import ctypes
 from contextlib import contextmanager
-from dataclasses import fields
 
 from mract.control.c_fixed import CFixedMract, CFixedPaperA, PaperCController, mract_block
 from mract.control.fixed_point import I_FRAC, TQ_FRAC, W16, to_q
@@ -28,10 +27,10 @@ MRACT_I_CMD = 3  # ... and in the mract output vector (v_ref v_s i_ff i_cmd inte
 
 
 def block_words(params) -> list[int]:
-    """A parameter dataclass as int32 words in field order (arrays flattened): the C struct."""
+    """A parameter dataclass as int32 words in field order (arrays and the mract chain's maps
+    flattened, `to_dict`): the C struct."""
     words: list[int] = []
-    for f in fields(params):
-        v = getattr(params, f.name)
+    for v in params.to_dict().values():
         words.extend(int(x) for x in v) if isinstance(v, (list, tuple)) else words.append(int(v))
     return words
 
@@ -120,17 +119,23 @@ class DeviceMract(_OnDevice, CFixedMract):
 class DevicePaperC(PaperCController):
     """Paper C's chain on a device (`DeviceBench`, already connected), in lock-step with the plant."""
 
-    def __init__(self, gains, velocity_reference, motor_req_rad_s: float, *, device: DeviceBench):
+    def __init__(self, gains, velocity_reference, motor_req_rad_s: float, *, device: DeviceBench,
+                 words: list[int] | None = None, clutch: list[int] | None = None, progress=None):
+        """words / clutch: blocks to upload instead of the one converted from `gains` (a
+        controller.toml); progress(done_ticks) is called every tick."""
         self.device = device
         self.tick = 0
         self.records: list[tuple] = []  # (tick, state, fault, duty0, duty1, insns, *outputs)
+        self._words, self._clutch, self.progress = words, clutch, progress
         super().__init__(gains, velocity_reference, motor_req_rad_s, backend="python")
 
     def reset(self):
         super().reset()
         d = self.device
         d.disengage()
-        d.upload(F.CHAINS["paper-c"], block_words(self.params))
+        if self._clutch is not None:
+            d.upload(F.CHAINS["clutch"], self._clutch)
+        d.upload(F.CHAINS["paper-c"], self._words if self._words is not None else block_words(self.params))
         d.command(F.CMD_ENGAGE)
         self.records.clear()
 
@@ -142,6 +147,8 @@ class DevicePaperC(PaperCController):
             raise DeviceError(f"device left the engaged state: {F.STATES[out.state]}, fault {F.FAULTS[out.fault]}")
         self.log.append((ins, tuple(out.outputs)))
         self.records.append((self.tick, out.state, out.fault, *out.duty, out.step_insns, *out.outputs))
+        if self.progress is not None:
+            self.progress(len(self.records))
         return self.command(out.outputs)
 
 
