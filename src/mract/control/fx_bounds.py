@@ -15,6 +15,12 @@ Paper A's chain, for identical ADC codes:
   M_T E_est + K_i 2^-15 A, M_T the closed loop's peak gain from the estimate to the torque and K_i
   the identified dT/di. M_T is not known without a plant model; M_T = 2 (6 dB) is assumed and
   the tests check the bound on closed-loop runs.
+
+Paper C's velocity estimate and allocation (`paper_c_bounds`) and the mract chain's inverse maps
+(`map_inverse_bound`) have static bounds. The recursive stages -- filters, integrators, the PI stages
+with conditional integration, the coil current loops -- have running bounds (`CoilBound`,
+`PaperCBound`, `MractBound`, `PidBound`): computed tick by tick along the float twin's trajectory for
+the same inputs (the section "running bounds" below states the rules and assumptions).
 """
 
 from __future__ import annotations

@@ -1,8 +1,10 @@
 """`mract bench`: a device behind the bench protocol, from the host.
 
-Uploads a `controller.toml` (or derives one from the identified virtual bench and saves it), then:
+Uploads a `controller.toml` (or derives the `--chain`'s block from its float controller on the
+virtual plant and saves it), then:
 - a lock-step device (the QEMU firmware: it answers SAMPLE) closes the loop on the virtual plant,
-  one SAMPLE/OUTPUT per control tick (firmware in the loop);
+  one SAMPLE/OUTPUT per control tick (firmware in the loop): paper-a and mract on the identified
+  torque bench, paper-c on the antagonistic joint;
 - a free-running device (the STM32 board: it refuses SAMPLE) is given the reference with COMMAND
   set-reference and streams TELEMETRY.
 Either way every tick's record goes to `telemetry.parquet`, with a live progress line on stderr.
