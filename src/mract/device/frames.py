@@ -7,6 +7,8 @@ are checked on `vectors/frames/frames.json`.
 
 from __future__ import annotations
 
+import binascii
+
 import struct
 from dataclasses import dataclass, field
 
@@ -53,12 +55,10 @@ def payload_ok(ftype: int, n: int) -> bool:
 
 
 def crc16(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final XOR)."""
-    for b in data:
-        crc ^= b << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-    return crc
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final XOR). binascii's
+    crc_hqx is this CRC (MSB first, poly 0x1021, the init as given, no final XOR) in C: the Python
+    bit loop it replaces cost 0.14 ms per frame, 5 % of a lock-step tick under QEMU."""
+    return binascii.crc_hqx(data, crc)
 
 
 def escape(body: bytes) -> bytes:
