@@ -47,7 +47,7 @@ mutation: $(STAMP)
 # ARM images (STM32F407, QEMU netduinoplus2), the application's host test and the protocol fuzzer;
 # `make test` builds and runs them through tests/firmware_targets and tests/device.
 firmware-targets:
-	$(MAKE) -C firmware/targets BUILD=$(CURDIR)/build/targets stm32f4 qemu host-test
+	$(MAKE) -C firmware/targets BUILD=$(CURDIR)/build/targets stm32f4 qemu host-test hal-test
 	$(MAKE) -C firmware/fuzz BUILD=$(CURDIR)/build/targets all
 
 clean:

@@ -208,18 +208,18 @@ uint32_t hal_counter(void) { return DWT_CYCCNT; }
 static volatile uint32_t irq_nest;
 void hal_irq_disable(void)
 {
-    __asm volatile("cpsid i" ::: "memory");
+    CPU_IRQ_OFF();
     irq_nest++;
 }
 void hal_irq_enable(void)
 {
-    if (irq_nest && --irq_nest == 0) __asm volatile("cpsie i" ::: "memory");
+    if (irq_nest && --irq_nest == 0) CPU_IRQ_ON();
 }
 
 void hal_idle(void)
 {
     hal_irq_disable();
-    if (rx_tail == rx_head) __asm volatile("wfi");
+    if (rx_tail == rx_head) CPU_WFI();
     hal_irq_enable();
 }
 

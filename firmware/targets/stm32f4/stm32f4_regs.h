@@ -1,16 +1,36 @@
 /* The few STM32F405/F407 registers the firmware touches (RM0090), defined here because Debian
- * ships no CMSIS device headers. Only the hal_*.c files include this. */
+ * ships no CMSIS device headers. Only the hal_*.c files include this.
+ *
+ * MRACT_FAKE_REGS (the host test, targets/stm32f4/test_hal.c): every register access goes through
+ * fake_reg(address), which returns the register's cell in the test's model of the peripherals, and
+ * the interrupt mask and WFI instructions become the test's counters, so the register layer runs
+ * unchanged on the host. */
 #ifndef STM32F4_REGS_H
 #define STM32F4_REGS_H
 
 #include <stdint.h>
 
-#define REG(addr) (*(volatile uint32_t *)(addr))
+#ifdef MRACT_FAKE_REGS
+volatile void *fake_reg(uint32_t addr);
+void fake_cpu(int op); /* 0: cpsid i, 1: cpsie i, 2: wfi */
+#define REG_PTR(addr) ((volatile uint32_t *)fake_reg(addr))
+#define REG8_PTR(addr) ((volatile uint8_t *)fake_reg(addr))
+#define CPU_IRQ_OFF() fake_cpu(0)
+#define CPU_IRQ_ON() fake_cpu(1)
+#define CPU_WFI() fake_cpu(2)
+#else
+#define REG_PTR(addr) ((volatile uint32_t *)(addr))
+#define REG8_PTR(addr) ((volatile uint8_t *)(addr))
+#define CPU_IRQ_OFF() __asm volatile("cpsid i" ::: "memory")
+#define CPU_IRQ_ON() __asm volatile("cpsie i" ::: "memory")
+#define CPU_WFI() __asm volatile("wfi")
+#endif
+#define REG(addr) (*REG_PTR(addr))
 
 /* core */
 #define SCB_CPACR REG(0xE000ED88u)
 #define NVIC_ISER(n) REG(0xE000E100u + 4u * (n))
-#define NVIC_IPR8(irq) (*(volatile uint8_t *)(0xE000E400u + (irq)))
+#define NVIC_IPR8(irq) (*REG8_PTR(0xE000E400u + (irq)))
 #define DEMCR REG(0xE000EDFCu)
 #define DWT_CTRL REG(0xE0001000u)
 #define DWT_CYCCNT REG(0xE0001004u)
@@ -33,6 +53,7 @@
 #define GPIO_OSPEEDR(p) REG((p) + 0x08u)
 #define GPIO_PUPDR(p) REG((p) + 0x0Cu)
 #define GPIO_IDR(p) REG((p) + 0x10u)
+#define GPIO_ODR(p) REG((p) + 0x14u)
 #define GPIO_BSRR(p) REG((p) + 0x18u)
 #define GPIO_AFRL(p) REG((p) + 0x20u)
 #define GPIO_AFRH(p) REG((p) + 0x24u)
