@@ -88,8 +88,22 @@ static inline int64_t fx_mul_sat64(int32_t a, int64_t b, int s, int width)
     return fx_sat(fx_rshr(a * b, s), width);
 }
 
+/* clamp to [lo, hi] (lo <= hi): the explicit limits of the spec (integrators, voltages, eq. 15) */
+static inline int64_t fx_clamp64(int64_t x, int64_t lo, int64_t hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
 static inline int fx_in(int32_t x, int32_t lo, int32_t hi) { return x >= lo && x <= hi; }
 
 #define FX_M18 ((int32_t)131071)
+#define FX_S32_MAX INT32_MAX
+#define FX_W16 16 /* fraction bits of the Q15.16 signals (torque, volts, speeds) */
+
+/* a coefficient's validation, in the block's order: its s18 mantissa in [lo, 2^17 - 1], then its
+ * fraction count in [flo, fhi] */
+static inline int fx_coef_ok(int32_t m, int32_t f, int32_t lo, int32_t flo, int32_t fhi)
+{
+    if (!fx_in(m, lo, FX_M18)) return MRACT_FX_E_RANGE;
+    if (!fx_in(f, flo, fhi)) return MRACT_FX_E_FORMAT;
+    return MRACT_FX_OK;
+}
 
 #endif

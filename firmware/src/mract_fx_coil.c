@@ -2,26 +2,21 @@
 #include "fx_ops.h"
 #include "mract_fx.h"
 
-#define W16 16
 #define DUTY_FULL 16384
 
 int mract_fx_coil_init(mract_fx_coil *s, const mract_fx_coil_params *p)
 {
+    int rc;
     if (s == NULL) return MRACT_FX_E_NULL;
     s->ready = 0;
     if (p == NULL) return MRACT_FX_E_NULL;
     /* in the block's order: each coefficient's range, then its fraction count */
-    if (!fx_in(p->r, 0, FX_M18)) return MRACT_FX_E_RANGE;
-    if (!fx_in(p->r_f, 0, 30)) return MRACT_FX_E_FORMAT;
-    if (!fx_in(p->l_dt, 0, FX_M18)) return MRACT_FX_E_RANGE;
-    if (!fx_in(p->l_dt_f, 0, 30)) return MRACT_FX_E_FORMAT;
-    if (!fx_in(p->ckp, 0, FX_M18)) return MRACT_FX_E_RANGE;
-    if (!fx_in(p->ckp_f, 0, 30)) return MRACT_FX_E_FORMAT;
-    if (!fx_in(p->cki, 0, FX_M18)) return MRACT_FX_E_RANGE;
-    if (!fx_in(p->cki_f, 0, 30)) return MRACT_FX_E_FORMAT;
-    if (!fx_in(p->inv_vsup, 1, FX_M18)) return MRACT_FX_E_RANGE;
-    if (!fx_in(p->inv_vsup_f, 0, 30)) return MRACT_FX_E_FORMAT;
-    if (!fx_in(p->v_sup, 1, 2147483647)) return MRACT_FX_E_RANGE;
+    if ((rc = fx_coef_ok(p->r, p->r_f, 0, 0, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->l_dt, p->l_dt_f, 0, 0, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->ckp, p->ckp_f, 0, 0, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->cki, p->cki_f, 0, 0, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->inv_vsup, p->inv_vsup_f, 1, 0, 30)) != 0) return rc;
+    if (!fx_in(p->v_sup, 1, FX_S32_MAX)) return MRACT_FX_E_RANGE;
     if (&s->p != p) s->p = *p; /* a block written in place (s->p) is kept */
     s->ready = 1;
     return mract_fx_coil_reset(s);
@@ -35,8 +30,6 @@ int mract_fx_coil_reset(mract_fx_coil *s)
     return MRACT_FX_OK;
 }
 
-static int64_t clamp64(int64_t x, int64_t lo, int64_t hi) { return x < lo ? lo : (x > hi ? hi : x); }
-
 int mract_fx_coil_step(mract_fx_coil *s, int32_t i_ref, int32_t i_meas, int32_t *duty)
 {
     const mract_fx_coil_params *p;
@@ -47,10 +40,10 @@ int mract_fx_coil_step(mract_fx_coil *s, int32_t i_ref, int32_t i_meas, int32_t 
     e = fx_sat32((int64_t)i_ref - i_meas);
     di = fx_sat32((int64_t)i_ref - s->i_prev);
     s->i_prev = i_ref;
-    v_ff = fx_mul_sat(p->r, i_ref, p->r_f + MRACT_FX_I_FRAC - W16, 32) +
-           fx_mul_sat(p->l_dt, di, p->l_dt_f + MRACT_FX_I_FRAC - W16, 32);
-    ci = fx_sat32(s->ci + fx_mul_sat(p->cki, e, p->cki_f + MRACT_FX_I_FRAC - W16, 32));
-    v = v_ff + fx_mul_sat(p->ckp, e, p->ckp_f + MRACT_FX_I_FRAC - W16, 32) + ci;
+    v_ff = fx_mul_sat(p->r, i_ref, p->r_f + MRACT_FX_I_FRAC - FX_W16, 32) +
+           fx_mul_sat(p->l_dt, di, p->l_dt_f + MRACT_FX_I_FRAC - FX_W16, 32);
+    ci = fx_sat32(s->ci + fx_mul_sat(p->cki, e, p->cki_f + MRACT_FX_I_FRAC - FX_W16, 32));
+    v = v_ff + fx_mul_sat(p->ckp, e, p->ckp_f + MRACT_FX_I_FRAC - FX_W16, 32) + ci;
     cnew = s->ci;
     if (v > p->v_sup) {
         if (e < 0) cnew = ci;
@@ -61,7 +54,7 @@ int mract_fx_coil_step(mract_fx_coil *s, int32_t i_ref, int32_t i_meas, int32_t 
     } else {
         cnew = ci;
     }
-    s->ci = (int32_t)clamp64(cnew, -(int64_t)p->v_sup, p->v_sup);
-    *duty = (int32_t)clamp64(fx_mul_sat(p->inv_vsup, (int32_t)v, p->inv_vsup_f + W16 - 14, 32), -DUTY_FULL, DUTY_FULL);
+    s->ci = (int32_t)fx_clamp64(cnew, -(int64_t)p->v_sup, p->v_sup);
+    *duty = (int32_t)fx_clamp64(fx_mul_sat(p->inv_vsup, (int32_t)v, p->inv_vsup_f + FX_W16 - 14, 32), -DUTY_FULL, DUTY_FULL);
     return MRACT_FX_OK;
 }

@@ -6,8 +6,6 @@
 #include "mract_fx.h"
 
 #define H_FRAC 12
-#define S32_MAX 2147483647
-#define S32_MIN (-2147483647 - 1)
 
 static int map_ok(const mract_fx_map *m)
 {
@@ -20,13 +18,6 @@ static int map_ok(const mract_fx_map *m)
     return 1;
 }
 
-static int coef(int32_t m, int32_t f, int32_t lo, int32_t flo, int32_t fhi)
-{
-    if (!fx_in(m, lo, FX_M18)) return MRACT_FX_E_RANGE;
-    if (!fx_in(f, flo, fhi)) return MRACT_FX_E_FORMAT;
-    return MRACT_FX_OK;
-}
-
 static int validate(const mract_fx_mract_params *p)
 {
     int rc;
@@ -34,16 +25,16 @@ static int validate(const mract_fx_mract_params *p)
     if (!(p->t_lo < p->t_hi)) return MRACT_FX_E_LIMITS;
     if (!map_ok(&p->t_of_h) || !map_ok(&p->h_up) || !map_ok(&p->h_down)) return MRACT_FX_E_RANGE;
     if (!fx_in(p->hyst, 0, 1) || !fx_in(p->creep, 0, 1)) return MRACT_FX_E_RANGE;
-    if (!fx_in(p->dv_th, 0, S32_MAX)) return MRACT_FX_E_RANGE;
+    if (!fx_in(p->dv_th, 0, FX_S32_MAX)) return MRACT_FX_E_RANGE;
     if (!fx_in(p->ad, 0, FX_M18) || !fx_in(p->f_c, 0, FX_M18)) return MRACT_FX_E_RANGE;
-    if ((rc = coef(p->gd, p->gd_f, 0, 0, 30)) != 0) return rc;
-    if ((rc = coef(p->tau_e, p->tau_e_f, 0, 0, 30)) != 0) return rc;
-    if ((rc = coef(p->inv_1mf, p->inv_1mf_f, 1, 0, 30)) != 0) return rc;
-    if ((rc = coef(p->k_c, p->k_c_f, 0, 0, 40)) != 0) return rc;
-    if ((rc = coef(p->k_h, p->k_h_f, 0, 0, 40)) != 0) return rc;
-    if ((rc = coef(p->k_f, p->k_f_f, 0, 0, 40)) != 0) return rc;
-    if ((rc = coef(p->kp, p->kp_f, 0, 16, 30)) != 0) return rc;
-    if ((rc = coef(p->ki, p->ki_f, 0, 16, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->gd, p->gd_f, 0, 0, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->tau_e, p->tau_e_f, 0, 0, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->inv_1mf, p->inv_1mf_f, 1, 0, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->k_c, p->k_c_f, 0, 0, 40)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->k_h, p->k_h_f, 0, 0, 40)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->k_f, p->k_f_f, 0, 0, 40)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->kp, p->kp_f, 0, 16, 30)) != 0) return rc;
+    if ((rc = fx_coef_ok(p->ki, p->ki_f, 0, 16, 30)) != 0) return rc;
     if (!fx_in(p->i_max, 1, FX_M18)) return MRACT_FX_E_RANGE;
     return MRACT_FX_OK;
 }
