@@ -86,3 +86,47 @@ def test_bad_c_fixed_options_are_input_errors(bench):
         CFixedController(models, ref, act.motor.speed_rpm, backend="fpga")
     with pytest.raises(InputError):
         qemu_bench("coil")
+
+
+@pytest.mark.parametrize("kind", ["random", "windup"])
+def test_whole_chain_open_loop_within_its_running_bound(bench, kind):
+    """Paper A's chain and the float hall-pid on the same ADC codes and Q5.12 references, open loop:
+    T_s and T^ within E_s and E_est, the PID's output, integrator and derivative state within
+    fx_bounds.PaperABound on every tick. Random: reference levels over the identified range and a
+    Hall random walk (the output saturates both ways, so the two sides' conditional integration may
+    switch apart: measured 0.43 A of 0.87 A bound on i_cmd); wind-up: the reference near the ceiling
+    with the Hall reading at zero field for 1.5 s, then released."""
+    import numpy as np
+
+    from mract.control import fixed_point as fx
+    from mract.control.c_fixed import CFixedController
+    from mract.control.fx_bounds import PaperABound
+    from mract.control.torque import HallPID
+
+    act, models = bench
+    rng = np.random.default_rng(4)
+    n, dt = 2000, models.dt
+    lo, hi = models.torque_floor_Nm, models.torque_ceiling_Nm
+    if kind == "random":
+        refs = np.repeat(rng.uniform(lo, hi, n // 100), 100)
+        codes = np.clip(np.cumsum(rng.integers(-3, 4, n)) + 800, 0, 4095)
+    else:
+        refs, codes = np.full(n, 0.9 * hi), np.where(np.arange(n) < 1500, 410, 3000)
+    refs = np.round(refs * 4096) / 4096  # Q5.12-exact: the same reference on both sides
+    ref = lambda t: refs[np.minimum(np.round(np.asarray(t) / dt).astype(int), n - 1)]
+    c = CFixedController(models, ref, act.motor.speed_rpm, backend="python")
+    flt = HallPID(models, ref, act.motor.speed_rpm)
+    flt.reset()
+    b = PaperABound(c.params, flt, c.adc)
+    chain = fx.PaperAFx(c.params)
+    scale = {"t_s": 2 ** -12, "t_hat": 2 ** -12, "i_cmd": 2 ** -14, "integ": 2 ** -28, "d": 2 ** -28}
+    ratio = dict.fromkeys(scale, 0.0)
+    for k in range(n):
+        out = dict(zip(fx.PaperAFx.OUTPUTS, chain.row(int(codes[k]), fx.to_q(refs[k], 12))))
+        bd = b.step(k * dt, int(codes[k]))
+        for name, s in scale.items():
+            err = abs(out[name] * s - bd[name + "_f"])
+            assert err <= bd[name], (k, name, err, bd[name])
+            ratio[name] = max(ratio[name], err / bd[name] if bd[name] else 0.0)
+    if kind == "random":
+        assert ratio["t_hat"] >= 0.3 and ratio["i_cmd"] >= 0.3  # measured 0.54, 0.81

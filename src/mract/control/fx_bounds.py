@@ -610,3 +610,41 @@ class PaperCBound:
         flt.update(integ=twin.integ, ci0=twin.ci[0], ci1=twin.ci[1])
         b.update({n + "_f": float(flt[n]) for n in names})
         return b
+
+
+class PaperABound:
+    """Running bound of paper A's whole chain (`fixed_point.PaperAFx`) against the float `hall-pid`
+    (`control.torque.HallPID`) it was converted from, for the same ADC codes and Q5.12 references:
+    the static map and the estimate within `paper_a_bounds`' E_s and E_est on every tick, then the
+    PID stage (`PidBound`: derivative filter on T^, P, conditional integration, clamps) driven by
+    e_y = E_est, e_r = 0."""
+
+    def __init__(self, p: fx.PaperAParams, ctrl, adc: fx.Adc):
+        self.c, self.adc = ctrl, adc
+        b = paper_a_bounds(ctrl, p, adc)
+        self.e_s, self.e_est = b["static_bound_Nm"], b["estimate_bound_Nm"]
+        pid = ctrl.pid
+        lim = max(abs(p.i_max * 2.0 ** -fx.I_FRAC - pid.u_max), abs(p.i_min * 2.0 ** -fx.I_FRAC - pid.u_min))
+        self.pid = PidBound(_Coef(p.kp, p.kp_f, pid.kp), _Coef(p.ki, p.ki_f, pid.ki * pid.dt), _Coef(p.kd, p.kd_f, pid._b),
+                            _Coef(p.ad, 17, pid._a), lim)
+
+    def step(self, t: float, code: int) -> dict:
+        """Steps the float controller on (t, Hall code); bounds and float values keyed by
+        PaperAFx.OUTPUTS (`name`, `name_f`)."""
+        from mract.sim.layout import M_HALL0, N_M
+
+        c = self.c
+        before = _PidState(c.pid)
+        meas = np.zeros(N_M)
+        meas[M_HALL0] = code * self.adc.lsb_V
+        r = _clamp(c.ref(t), c.t_lo, c.t_hi)
+        ts = c.est.static(meas[M_HALL0])
+        i = c.step(t, meas)[0]
+        t_hat = c.est.y[0] if c.est.a else None
+        if t_hat is None:
+            raise ValueError("PaperABound needs an ARX with na >= 1 (T^ is read from its history)")
+        b = self.pid.step(before, r, t_hat, 0.0, self.e_est, 0.0, 0.0)
+        if abs(b["u_f"] - i) > 1e-9:
+            raise AssertionError("the bound's replay of the float PID step differs from the controller")
+        return {"t_s": self.e_s, "t_hat": self.e_est, "i_cmd": b["u"], "integ": b["integ"], "d": self.pid.e_d,
+                "t_s_f": ts, "t_hat_f": t_hat, "i_cmd_f": i, "integ_f": c.pid.integral, "d_f": c.pid.d}
