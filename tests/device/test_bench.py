@@ -51,6 +51,9 @@ def test_lockstep_bench_refuses_a_chain_without_a_plant(elf, tmp_path):
     assert isinstance(res.exception, InputError) and res.exception.field == "controller.chain"
     res = runner.invoke(app, ["bench", "--device", f"qemu:{elf}", "--chain", "paper-z", "--out", str(tmp_path)])
     assert isinstance(res.exception, InputError) and res.exception.field == "--chain"
+    res = runner.invoke(app, ["bench", "--device", f"qemu:{elf}", "--controller", str(p), "--chain", "paper-a",
+                              "--out", str(tmp_path)])  # the file's chain and --chain disagree
+    assert isinstance(res.exception, InputError) and res.exception.field == "--chain"
 
 
 @needs_qemu
