@@ -65,6 +65,19 @@ def test_firmware_in_the_loop_tracks_like_the_float_controller(metrics):
     assert m["max_abs_diff_vs_float"] <= m["estimate_bound_Nm"]
 
 
+def test_mract_and_paper_c_chains_in_the_loop_sil_and_qemu(metrics):
+    """The other two chains close their plants in QEMU exactly as the host build does (SIL), and
+    track like their float controllers."""
+    _, m = metrics
+    fil = m["fil_chains"]
+    assert set(fil) == {"mract", "paper-c"}
+    for chain, f in fil.items():
+        assert f["sil_equals_qemu"] is True, chain
+        assert abs(f["qemu_over_float_rmse"] - 1.0) <= 0.05 and f["qemu_over_float_rmse"] == f["sil_over_float_rmse"]
+        assert m["instructions_per_step"][chain] >= f["instructions_per_step"] > 100
+    assert m["instructions_per_step"]["mract"] <= 1500
+
+
 def test_fuzz_ran_and_outputs_are_written(metrics):
     out, m = metrics
     assert m["fuzz_execs"] > 1000 and m["fuzz_app_execs"] > 100

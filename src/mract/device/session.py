@@ -44,13 +44,19 @@ def _derived_controller(chain, act, models, ref, tuned: dict | None = None):
 
 def paper_c_gains(act, vref):
     """Paper C's float chain around the compiled velocity controller, as safe-energy sets it up."""
+    return paper_c_setup(act, vref)[1]
+
+
+def paper_c_setup(act, vref):
+    """(the compiled float velocity controller, its paper-C chain gains) on an antagonistic pair,
+    with safe-energy's energy bound and clutch current."""
     from mract.control.controllers import antagonistic_velocity
     from mract.control.paper_c_chain import gains_from_velocity
     from mract.experiments.safe_energy import I_MAX_A, LAMBDA_MAX_J, EnergyLimit
 
     ctrl = antagonistic_velocity(rate_hz=act.control.rate_Hz, motor_rpm=EnergyLimit(LAMBDA_MAX_J).motor_rpm(act),
                                  reference=vref, i_max_a=I_MAX_A)
-    return gains_from_velocity(ctrl, act=act, lambda_max_j=LAMBDA_MAX_J)
+    return ctrl, gains_from_velocity(ctrl, act=act, lambda_max_j=LAMBDA_MAX_J)
 
 
 def _is_block_file(path: Path) -> bool:

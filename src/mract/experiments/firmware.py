@@ -19,6 +19,11 @@
    the chains' closed-loop vector cases);
    `closed_loop_diff_vs_float` the largest closed-loop differences from the float hall-pid run (same
    plant, reference and noise): measured torque (N m) and current command (A).
+5. The other two chains close their loops the same way, float, SIL (the C host build, `c-fixed`) and
+   QEMU, for `duration_s` each (`fil_chains`): the mract chain on the same torque bench (its 16-bit
+   Hall ADC, `MRACT_REFERENCE`; RMSE against the torque sensor) and paper C's chain on the
+   antagonistic joint (safe-energy's setup, `PAPER_C_REFERENCE`; velocity RMSE against the
+   reference). `sil_equals_qemu`: the device's integer outputs equal the host build's on every tick.
 """
 
 from __future__ import annotations
@@ -51,6 +56,8 @@ REFERENCES = {  # hall-tracking's references
     "multisine": "multisine:amp=2,offset=5,seed=3",
 }
 SKIP_S = 0.5
+MRACT_REFERENCE = "sine:amp=1,offset=4,freq=2"  # within dasa-hall's identified range
+PAPER_C_REFERENCE = "square:amp=0.06,offset=0,freq=2"  # rad/s
 
 
 def _need(tool: str) -> str:
@@ -153,17 +160,63 @@ class Injector:
         self.sent["replayed" if kind.startswith("replayed") else kind] += 1
 
 
-def _insns_per_step(chains: dict, fil: list[int]) -> dict:
+def _insns_per_step(chains: dict, fil: list[int], fil_chains: dict) -> dict:
     """Per chain, the largest step count in closed loop: its closed-loop golden-vector cases (recorded
-    on the virtual bench) and, for paper-a, the firmware-in-the-loop runs; None for a chain the
-    firmware does not have yet."""
+    on the virtual bench) and its firmware-in-the-loop runs; None for a chain the firmware does not
+    have yet."""
     out = {}
     for c in CHAIN_NAMES:
         closed = [n for name, n in chains.get(c, {}).get("step_insns", {}).items() if name.startswith("closed-loop")]
-        if c == "paper-a":
-            closed += fil
+        closed += fil if c == "paper-a" else [fil_chains[c]["instructions_per_step"]] if c in fil_chains else []
         out[c] = max(closed) if closed else None
     return out
+
+
+def _mract_fil(act, models, dev, duration_s: float) -> dict:
+    """The mract chain closing the torque bench: float `mract`, SIL and QEMU (module docstring, 5)."""
+    from mract.control.torque import run_tracking
+    from mract.device.fil import run_tracking_on_device
+    from mract.sysid.signals import parse_reference
+
+    ref = parse_reference(MRACT_REFERENCE)
+    flt = run_tracking(act, models, "mract", ref, duration_s, skip_s=SKIP_S)[1]
+    res_s, sil = run_tracking(act, models, "c-fixed", ref, duration_s, skip_s=SKIP_S, chain="mract", adc_bits=16)
+    res_q, qemu = run_tracking_on_device(act, models, ref, duration_s, dev, skip_s=SKIP_S, chain="mract", adc_bits=16)
+    rmse = {"mract": flt["rmse_Nm"], "c-fixed@sil": sil["rmse_Nm"], "c-fixed@qemu": qemu["rmse_Nm"]}
+    return {"reference": MRACT_REFERENCE, "rmse_Nm": rmse, "qemu_over_float_rmse": rmse["c-fixed@qemu"] / rmse["mract"],
+            "sil_over_float_rmse": rmse["c-fixed@sil"] / rmse["mract"],
+            "sil_equals_qemu": bool(np.array_equal(res_s.i_cmd, res_q.i_cmd)),
+            "instructions_per_step": qemu["instructions_per_step"]}
+
+
+def _paper_c_fil(dev, duration_s: float) -> dict:
+    """Paper C's chain closing the antagonistic joint: the compiled float velocity controller, SIL
+    and QEMU (module docstring, 5); RMSE of the joint velocity against the reference."""
+    from mract.control.c_fixed import PaperCController
+    from mract.device.fil import DevicePaperC
+    from mract.device.session import paper_c_setup
+    from mract.sim.layout import M_QD_TRUE
+    from mract.sim.loop import RPM, simulate
+    from mract.sysid.signals import parse_reference
+
+    act = config.as_antagonistic_pair(config.load("antagonistic-joint"))
+    vref = parse_reference(PAPER_C_REFERENCE)
+    ctrl, gains = paper_c_setup(act, vref)
+    motor = act.motor.speed_limit_rpm * RPM
+    runs = {"float": simulate(act, duration_s, controller=ctrl),
+            "c-fixed@sil": simulate(act, duration_s, controller=PaperCController(gains, vref, motor, backend="c"))}
+    pc = DevicePaperC(gains, vref, motor, device=dev)
+    runs["c-fixed@qemu"] = simulate(act, duration_s, controller=pc)
+
+    def rmse(res):
+        s = res.t_tick >= SKIP_S
+        return float(np.sqrt(np.mean((res.meas[s, M_QD_TRUE] - vref(res.t_tick[s])) ** 2)))
+
+    r = {k: rmse(v) for k, v in runs.items()}
+    return {"reference": PAPER_C_REFERENCE, "velocity_rmse_rad_s": r,
+            "qemu_over_float_rmse": r["c-fixed@qemu"] / r["float"], "sil_over_float_rmse": r["c-fixed@sil"] / r["float"],
+            "sil_equals_qemu": bool(np.array_equal(runs["c-fixed@sil"].i_cmd, runs["c-fixed@qemu"].i_cmd)),
+            "instructions_per_step": max(rec[5] for rec in pc.records)}
 
 
 def _oracle_matches(ctrl) -> bool:
@@ -230,6 +283,8 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
                 injected = dict(inject.sent)
                 counted = {k: stats1[k] - stats0[k] for k in F.REJECT_KINDS}
                 oracle_ok = _oracle_matches(res.extra["controller"])
+        fil_chains = {"mract": _mract_fil(act, models, dev, duration_s),
+                      "paper-c": _paper_c_fil(dev, duration_s)}
         host_rejected = dev.rx.rejected
         dev.halt()
 
@@ -238,7 +293,7 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
         "flash_bytes": size["stm32f4"]["flash_bytes"], "ram_bytes": size["stm32f4"]["ram_bytes"],
         "flash_target_bytes": FLASH_TARGET, "ram_target_bytes": RAM_TARGET,
         "size": size,
-        "instructions_per_step": _insns_per_step(chains, insns),
+        "instructions_per_step": _insns_per_step(chains, insns, fil_chains),
         "instructions_per_step_targets": INSN_TARGETS,
         "instructions_per_step_vectors_max": {c: v["max_step_insns"] for c, v in chains.items()},
         "max_abs_diff_vs_float": lib["max_abs_diff_vs_float"], "estimate_bound_Nm": lib["estimate_bound_Nm"],
@@ -254,6 +309,7 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
         "vector_mismatches": [m for v in vec.values() for m in v["mismatches"]][:10],
         "rmse_Nm": rmse,
         "qemu_over_float_rmse": {k: r["c-fixed@qemu"] / r["hall-pid"] for k, r in rmse.items()},
+        "fil_chains": fil_chains,
         "duration_s": duration_s, "skip_s": SKIP_S,
     }
     _save(traces, out / "firmware_fil.parquet")
