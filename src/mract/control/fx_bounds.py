@@ -166,13 +166,15 @@ def map_inverse_bound(m: fx.FxMap, xs, ys, x_frac: int, y_frac: int, w_lo: int, 
 #   resets to the limits' own quantization (wind-up does not accumulate error);
 # * conditional integration (integrate unless clamped and pushing further) is a switch: when the
 #   float run's output is farther from the limit than the output's bound (and the error's sign is
-#   certain) both sides switch alike; otherwise the bound takes the worse of both choices, plus the
-#   float increment |inc| (the one tick the two may differ by).
+#   certain) both sides switch alike; otherwise they may differ for that tick, by at most one float
+#   increment (`_cond_integrator`), which the bound then carries.
 # An integrator without a clamp has no contraction: its bound grows linearly, by the rounding and
 # the gain's quantization per tick, as an integrator of a bounded input must. Assumptions: identical
-# inputs (the same ADC codes, encoder counts and Q-format references); no stored value saturates at
-# its word width other than at the explicit clamps (the trackers check the float values stay inside
-# the ranges); the float twin's own float64 rounding (1e-16 relative) is negligible beside the LSBs.
+# inputs (the same ADC codes, encoder counts and Q-format references); the float twin's own float64
+# rounding (1e-16 relative) is negligible beside the LSBs. Saturation at a word's width is a clamp
+# too: where a float value can leave its word's range (the mract chain's lead, paper C's torque)
+# the bound adds the excess (`_excess`); the other stored values are held inside their words by the
+# explicit clamps (currents, volts, duties, integrators) or by the sensors' ranges.
 
 
 def _half(frac: int) -> float:
@@ -205,7 +207,7 @@ def _cond_integrator(e_c: float, e_inc: float, inc: float, u: float, e_k: float,
     if lo + m < u < hi - m:
         return e_cp  # both integrate
     sure = abs(err) > e_err or (err == 0.0 and e_err == 0.0)
-    if not sure:
+    if not sure or hi - lo <= 4.0 * m:  # (a range this narrow: near both limits at once)
         return e_cp + abs(inc)
     if u > hi + m or u < lo - m:  # both clamped: both decide by the same sign
         return e_cp if (err < 0.0 if u > hi else err > 0.0) else e_c
