@@ -202,3 +202,4 @@ def test_open_loop_within_the_bound_steps_and_windup(mra):
     # the saturated lead is where the integer chain departs from float (v_s by ~3.8e5 codes, i_ff by
     # ~3 A on a step, measured); the bound, carrying the excess, is attained to >= 30 % there
     assert w["v_s"][0] > 1e4 and w["v_s"][2] >= 0.3
+

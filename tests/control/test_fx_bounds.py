@@ -113,3 +113,11 @@ def test_paper_c_chain_within_its_bound_windup(gains):
     where both sides sit on the same clamp (the bound resets), and releases when the sign flips."""
     ratio, peak = paper_c_run(gains, np.zeros(N), np.where(np.arange(N) < 1500, 0.5, -0.5), np.zeros(N), np.zeros(N))
     assert ratio["integ"] >= 0.5 and peak["integ"] < 0.01  # N m
+
+
+def test_paper_c_bound_catches_truncation(gains, monkeypatch):
+    """Truncating shifts (round toward -inf) break paper C's chain's bound at once (E_k's rounding)."""
+    monkeypatch.setattr(fx, "rshr", lambda x, s: x << -s if s <= 0 else x >> s)
+    rng = np.random.default_rng(2)
+    with pytest.raises(AssertionError):
+        paper_c_run(gains, np.cumsum(rng.integers(-40, 41, 200)), np.full(200, 0.05), np.zeros(200), np.zeros(200))
