@@ -172,7 +172,7 @@ def _hall_range(models, lsb=5.0 / 65535):
 def test_open_loop_within_the_bound_smooth_references(mra):
     """Two sines over the identified range and a random walk of Hall codes: the lead, the branch
     inverse, the creep inverse, both low-passes and the PI stay within their running bounds; the
-    reference map's and the integrator's bounds are attained to >= 20 % (measured 39 %, 53 %)."""
+    reference map's and the integrator's bounds are attained to >= 20 % (measured 39 %, 56 %)."""
     import numpy as np
 
     act, models = mra

@@ -104,7 +104,7 @@ def test_paper_c_chain_within_its_bound_random(gains):
     rng = np.random.default_rng(2)
     ratio, peak = paper_c_run(gains, np.cumsum(rng.integers(-40, 41, N)), np.repeat(rng.uniform(-0.1, 0.1, N // 100), 100),
                               rng.uniform(0, 0.2, N), rng.uniform(0, 0.2, N))
-    assert ratio["vel"] >= 0.2 and ratio["e_k"] >= 0.5  # attained to a fair share (measured 0.45, 0.89)
+    assert ratio["vel"] >= 0.5 and ratio["e_k"] >= 0.5  # attained to a fair share (measured 0.98, 0.92)
     assert peak["vel"] < 1e-4 and peak["i0_ref"] < 1e-3  # rad/s, A: far below the signals' scales
 
 
