@@ -30,6 +30,8 @@ def run(*args, cwd=None):
     (["experiment", "bode", "--amplitudes", "0,2"], "--amplitudes"),
     (["experiment", "safe-energy", "--runs", "3"], "--runs"),
     (["experiment", "torque-velocity", "--plants", "3"], "--plants"),
+    (["experiment", "safe-energy", "--duration", "0"], "--duration"),
+    (["experiment", "bode", "--duration", "1"], "--duration"),
 ])
 def test_bad_input_is_one_line_exit_2(args, field, tmp_path):
     r = run(*args, cwd=tmp_path)
@@ -132,3 +134,12 @@ def test_metric_tables_keep_bracketed_words():
         console.print_metrics("design [x]", {"slip_duty": "spec [duty]", "rows": 3})
     out = cap.get()
     assert "spec [duty]" in out and "design [x]" in out
+
+
+def test_experiment_duration_option_reaches_the_experiment(tmp_path):
+    """--duration sets an experiment's duration_s (safe-energy's full 120 s on a device is
+    `--device qemu:ELF --duration 120`); here 1 s with the paper-C chain in SIL."""
+    out = tmp_path / "se"
+    r = run("experiment", "safe-energy", "--duration", "1", "--controller", "c-fixed", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "metrics.json").read_text())["duration_s"] == 1.0

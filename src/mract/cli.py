@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 from typing import Optional
@@ -43,7 +44,10 @@ def experiment(name: str = typer.Argument(..., help="registered experiment name"
                                                     help="number of perturbed plants (robustness)"),
                scheduler: Optional[str] = typer.Option(None, "--scheduler",
                                                        help="in-process, local (a Dask LocalCluster) or tcp://HOST:PORT "
-                                                       "(robustness)")):
+                                                       "(robustness)"),
+               duration: Optional[float] = typer.Option(None, "--duration",
+                                                        help="seconds per run, for the experiments that take it (e.g. "
+                                                        "safe-energy --device: 120 for the full run, 47 by default)")):
     """Run one registered experiment; writes metrics.json, data and figures into OUT."""
     import inspect
 
@@ -81,6 +85,10 @@ def experiment(name: str = typer.Argument(..., help="registered experiment name"
         put("--plants", "plants", plants, plants)
     if scheduler is not None:
         put("--scheduler", "scheduler", scheduler, scheduler)
+    if duration is not None:
+        if not (duration > 0 and math.isfinite(duration)):
+            raise InputError("--duration", duration, "a positive number of seconds")
+        put("--duration", "duration_s", duration, duration)
     metrics = exp.run(config, out, **kw)
     print_metrics(name, metrics)
 
