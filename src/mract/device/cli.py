@@ -1,8 +1,10 @@
 """`mract bench`: a device behind the bench protocol, from the host.
 
-Uploads a `controller.toml` (or derives one from the identified virtual bench and saves it), then:
+Uploads a `controller.toml` (or derives the `--chain`'s block from its float controller on the
+virtual plant and saves it), then:
 - a lock-step device (the QEMU firmware: it answers SAMPLE) closes the loop on the virtual plant,
-  one SAMPLE/OUTPUT per control tick (firmware in the loop);
+  one SAMPLE/OUTPUT per control tick (firmware in the loop): paper-a and mract on the identified
+  torque bench, paper-c on the antagonistic joint;
 - a free-running device (the STM32 board: it refuses SAMPLE) is given the reference with COMMAND
   set-reference and streams TELEMETRY.
 Either way every tick's record goes to `telemetry.parquet`, with a live progress line on stderr.
@@ -25,14 +27,18 @@ def register(app: typer.Typer) -> None:
               controller: Optional[Path] = typer.Option(None, "--controller",
                                                         help="controller.toml to upload: integer blocks (chain = ...), or "
                                                         "`mract tune`'s gains, converted (default: derived)"),
-              config: str = typer.Option("dasa-hall", "--config", help="actuator (virtual plant, identification)"),
-              reference: str = typer.Option("sine:amp=2,offset=5,freq=1", "--reference", help="torque reference"),
+              chain: Optional[str] = typer.Option(None, "--chain", help="paper-a | mract | paper-c: the chain whose "
+                                                  "block is derived (default: the controller.toml's, else paper-a)"),
+              config: Optional[str] = typer.Option(None, "--config", help="virtual plant (default per chain: "
+                                                   "dasa-hall, mra-150, antagonistic-joint)"),
+              reference: Optional[str] = typer.Option(None, "--reference", help="torque reference, N m (paper-c: "
+                                                      "joint velocity, rad/s); default per chain"),
               duration: float = typer.Option(2.0, "--duration", help="seconds of control"),
               out: Path = typer.Option(Path("out/bench"), "--out", help="output directory")):
         """Upload a controller to a device and run it; telemetry to OUT/telemetry.parquet."""
         from mract.device.session import run_bench
 
-        summary = run_bench(device, controller, config, reference, duration, out, progress=_progress)
+        summary = run_bench(device, controller, config, reference, duration, out, progress=_progress, chain=chain)
         sys.stderr.write("\n")
         for k, v in summary.items():
             typer.echo(f"{k}: {v}")
