@@ -41,3 +41,20 @@ def test_robustness_few_plants(tmp_path):
     assert m["bandwidth_2nm_hz"]["designed"] >= 30.0
     with pytest.raises(InputError):
         registry.get("robustness").run(None, out, plants=0)
+
+
+def test_batched_plants_equal_the_one_run_path():
+    """The batch (closed-loop runs of all plants stepped together) gives every metric bit for bit."""
+    from mract.control.tuning import tune_mract
+    from mract.experiments.robustness import evaluate_batch, evaluate_unbatched
+    from mract.sysid.bench import identify_bench
+
+    base = config.load("mra-150")
+    nominal = identify_bench(base, arx=False)
+    gains = tune_mract(nominal)
+    plants = [perturbed_config(base, f) for f in perturbation_plan(3, 11)]
+    # one plant identified and tuned inside the batch, two driven by the nominal controller
+    jobs = [(plants[0], None, None)] + [(a, nominal, gains) for a in plants[1:]]
+    batched = evaluate_batch(jobs)
+    assert batched == evaluate_unbatched(jobs)
+    assert len({r["rmse_2p5hz_Nm"] for r in batched}) == 3  # three different plants, three results

@@ -9,18 +9,26 @@ One interface, `map(fn, items) -> list` in the order of `items`, three places to
 
 The same code path serves all three (ARCHITECTURE.md, "Scale without rewriting"); results come back
 in submission order, so a seeded optimization gives identical numbers on any of them.
+
+Monte Carlo families (`robustness`, `velocity-bound`, and `mract sweep` over them) describe their work
+as a `BatchPlan`: a list of jobs, a function that evaluates a whole batch of jobs at once (so the
+simulator can step the batch together) and a `finish` that turns the results into metrics.
+`map_batches` cuts the jobs into contiguous batches, sized from the worker count and the job count
+(`batch_parts`), and makes each batch one unit of work on the executor.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+from dataclasses import dataclass
 from typing import Callable, Iterator, Protocol, Sequence
 
 from mract.errors import InputError
 
 LOCAL_THRESHOLD_S = 30.0  # chosen: below ~30 s of estimated work a cluster's start-up and task overhead do not pay
 LUMPED_EVAL_S = 3e-4  # measured cost of one lumped fitness evaluation (benchmarks/design_throughput.py)
+TASKS_PER_WORKER = 2  # chosen: batches per worker, so a slow batch at the end leaves the others little idle time
 
 
 class Executor(Protocol):
@@ -139,3 +147,46 @@ def chunks(rows: Sequence, parts: int) -> list:
     parts = max(1, min(parts, n))
     bounds = [round(k * n / parts) for k in range(parts + 1)]
     return [rows[bounds[k]:bounds[k + 1]] for k in range(parts) if bounds[k + 1] > bounds[k]]
+
+
+def batch_parts(n_jobs: int, workers: int, max_batch: int) -> int:
+    """How many batches n_jobs make: no batch above max_batch jobs, and on several workers at least
+    TASKS_PER_WORKER batches each, rounded up to a multiple of the worker count (equal rounds)."""
+    if n_jobs < 1:
+        return 0
+    parts = -(-n_jobs // max(1, max_batch))
+    if workers > 1:
+        parts = max(parts, workers * TASKS_PER_WORKER)
+        parts = -(-parts // workers) * workers
+    return min(parts, n_jobs)
+
+
+def map_batches(executor: Executor, fn: Callable[[list], list], jobs: Sequence, max_batch: int,
+                on_done: Callable[[], None] | None = None) -> list:
+    """fn(batch) -> one result per job of the batch, one batch per task; results flat, in job order."""
+    batches = chunks(list(jobs), batch_parts(len(jobs), executor.workers, max_batch))
+    out = []
+    for batch, res in zip(batches, executor.map(fn, batches, on_done=on_done)):
+        if len(res) != len(batch):
+            raise RuntimeError(f"batch function {fn.__name__} returned {len(res)} results for {len(batch)} jobs")
+        out += res
+    return out
+
+
+@dataclass
+class BatchPlan:
+    """An experiment's work as batchable jobs: fn(batch of jobs) -> results (module-level, so Dask can
+    ship it), at most max_batch jobs a batch, work_s the estimated single-core time of all jobs, and
+    finish(results in job order, executor name) -> metrics (runs where the plan was made)."""
+
+    jobs: list
+    fn: Callable[[list], list]
+    max_batch: int
+    work_s: float
+    finish: Callable[[list, str], dict]
+
+    def run(self, scheduler: str | None = None, on_done: Callable[[], None] | None = None) -> dict:
+        with executor_for(scheduler, work_s=self.work_s) as ex:
+            results = map_batches(ex, self.fn, self.jobs, self.max_batch, on_done)
+            name = ex.name
+        return self.finish(results, name)

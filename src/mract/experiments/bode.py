@@ -53,23 +53,37 @@ def bandwidth_hz(freqs, gain_db, level_db: float = -3.0) -> float:
 def measure_response(act, models, name: str, freqs=FREQS_HZ, amp=2.0, offset=OFFSET_NM, periods: int = 3,
                      **options):
     """Gain (dB, normalized to the first frequency), phase (deg) and per-frequency metrics of one controller."""
-    gains, phases, per_f = [], [], []
+    points = [response_point(act, simulate(act, dur, controller=ctrl), ref, ctrl, f, dur, span)
+              for f, (ref, ctrl, dur, span) in zip(freqs, response_runs(act, models, name, freqs, amp, offset,
+                                                                          periods, **options))]
+    db, ph = response_curve([p[0] for p in points], [p[1] for p in points])
+    return db, ph, [p[2] for p in points]
+
+
+def response_runs(act, models, name: str, freqs=FREQS_HZ, amp=2.0, offset=OFFSET_NM, periods: int = 3, **options):
+    """The closed-loop runs of `measure_response`: (reference, controller, duration_s, span_s) per frequency,
+    span_s the measuring window at the end of the run."""
+    runs = []
     for f in freqs:
         ref = parse_reference(f"sine:amp={amp:g},offset={offset:g},freq={f:g}")
         span = max(periods / f, 0.4)
-        dur = SETTLE_S + span
-        ctrl = make_controller(name, models, ref, act.motor.speed_rpm, **options)
-        res = simulate(act, dur, controller=ctrl)
-        s = res.t_tick >= dur - span
-        a, ph = sine_response(res.t_tick[s], res.meas[s, M_TORQUE], f)
-        a_r, ph_r = sine_response(res.t_tick[s], ref(res.t_tick[s]), f)
-        gains.append(a / a_r)
-        phases.append(math.degrees((ph - ph_r + math.pi) % (2 * math.pi) - math.pi))
-        per_f.append({**tracking_metrics(act, res, ref, dur - span),
-                      "reference_clamped_fraction": ctrl.reference_clamped_fraction})
+        runs.append((ref, make_controller(name, models, ref, act.motor.speed_rpm, **options), SETTLE_S + span, span))
+    return runs
+
+
+def response_point(act, res, ref, ctrl, freq: float, dur: float, span: float):
+    """Gain, phase (deg) and tracking metrics of one sine run over its measuring window."""
+    s = res.t_tick >= dur - span
+    a, ph = sine_response(res.t_tick[s], res.meas[s, M_TORQUE], freq)
+    a_r, ph_r = sine_response(res.t_tick[s], ref(res.t_tick[s]), freq)
+    per_f = {**tracking_metrics(act, res, ref, dur - span), "reference_clamped_fraction": ctrl.reference_clamped_fraction}
+    return a / a_r, math.degrees((ph - ph_r + math.pi) % (2 * math.pi) - math.pi), per_f
+
+
+def response_curve(gains, phases):
+    """Gain in dB normalized to the first frequency, and the unwrapped phase in degrees."""
     g = np.asarray(gains)
-    db = 20.0 * np.log10(g / g[0])
-    return db, np.unwrap(np.radians(phases)) * 180 / math.pi, per_f
+    return 20.0 * np.log10(g / g[0]), np.unwrap(np.radians(phases)) * 180 / math.pi
 
 
 def amplitude_key(a: float) -> str:
