@@ -2,13 +2,20 @@
 
 Scenario: the runs `mract experiment velocity-bound` makes (antagonistic joint, 2 s each, 10 kHz
 plant, four classes of seeded inputs, the Prop. 1 and breakaway monitor updated every plant step),
-stepped by the batch kernel (`mract.sim.batch`) in chunks of `velocity_bound.CHUNK_RUNS` runs.
-JIT compilation is excluded by a warm-up batch; the input draw is timed apart. On Dask the chunks
-are the unit of work (one task each) on a LocalCluster of 2 single-threaded worker processes.
+stepped by the batch kernel (`mract.sim.batch`) in batches of up to `velocity_bound.CHUNK_RUNS` runs.
+JIT compilation is excluded by a warm-up batch; the input draw is timed apart. On Dask the batches
+are the unit of work (one task each, `design.distributed.map_batches`) on a LocalCluster of 2
+single-threaded worker processes.
 
 identical_to_single_runs: a sample of runs (every class) re-run through the one-run path
 (`mract.sim.loop.simulate`, then the same monitor over its log) gives the batch's statistics bit for
 bit, and the Dask results equal the in-process ones bit for bit.
+
+Robustness (`--robustness-plants` N, one core): N perturbed plants identified and tuned on
+themselves plus the same N driven by the nominal controller, as `robustness` draws them, evaluated
+as one batch (`robustness.evaluate_batch`: the closed-loop runs of all plants stepped together) and
+one run at a time (`evaluate_unbatched`); `robustness_plants_per_s` counts plant evaluations per
+second, `robustness_identical_to_unbatched` compares every metric of the two.
 
 Prints a summary, then JSON last. Usage: python benchmarks/monte_carlo.py [--runs 10000] [--repeat 3]
 """
@@ -23,8 +30,9 @@ import time
 import numpy as np
 
 from mract import config
+from mract.design.distributed import InProcess, map_batches
+from mract.experiments import robustness as R
 from mract.experiments import velocity_bound as V
-from mract.sim import batch as B
 
 
 def timed(fn, repeat):
@@ -43,13 +51,15 @@ def main():
     ap.add_argument("--repeat", type=int, default=3, help="timed repetitions (best and median reported)")
     ap.add_argument("--check-runs", type=int, default=40, help="runs re-run through the one-run path")
     ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--robustness-plants", type=int, default=8, help="perturbed plants (0: skip robustness)")
     args = ap.parse_args()
     act = config.as_antagonistic_pair(config.load("antagonistic-joint"))
 
     t0 = time.perf_counter()
     currents, t_ext, qd0, cls = V.draw_runs(act, args.runs, seed=2024)
     draw_s = time.perf_counter() - t0
-    V.run_all(act, V._slice(currents, slice(0, 4)), V._slice(t_ext, slice(0, 4)), qd0[:4], "in-process")  # JIT
+    jobs = V.run_jobs(act, currents, t_ext, qd0)
+    V.run_batch(jobs[:4])  # JIT
 
     (stats, _), walls, cpus = timed(lambda: V.run_all(act, currents, t_ext, qd0, "in-process"), args.repeat)
     best, median = min(walls), float(np.median(walls))
@@ -78,20 +88,46 @@ def main():
         from mract.design.distributed import local_cluster
 
         with local_cluster(2) as ex:
-            jobs = [(act, c, V._slice(currents, c), V._slice(t_ext, c), qd0[c])
-                    for c in V.chunks(list(range(args.runs)), max(1, -(-args.runs // V.CHUNK_RUNS)))]
-            ex.map(V._run_chunk, jobs[:2])  # workers import mract and load the cached kernel
-            dask_stats, dwalls, _ = timed(lambda: np.vstack(ex.map(V._run_chunk, jobs)), args.repeat)
+            map_batches(ex, V.run_batch, jobs[:4], 2)  # workers import mract and load the cached kernel
+            dask_stats, dwalls, _ = timed(lambda: np.vstack(map_batches(ex, V.run_batch, jobs, V.CHUNK_RUNS)),
+                                          args.repeat)
         identical = identical and bool(np.array_equal(dask_stats, stats))
         out["dask_wall_s_all"] = dwalls
         out["runs_per_s_dask_2_workers"] = args.runs / float(np.median(dwalls))
         out["runs_per_s_dask_2_workers_best"] = args.runs / min(dwalls)
     out["identical_to_single_runs"] = bool(identical)
+    if args.robustness_plants > 0:
+        out.update(robustness(args.robustness_plants))
     print(f"{args.runs} runs of {V.DURATION_S:g} s: {out['runs_per_s']:.0f} runs/s on one core (median of "
           f"{args.repeat}; best {out['runs_per_s_best']:.0f})"
           + (f", {out['runs_per_s_dask_2_workers']:.0f} runs/s on 2 Dask workers" if not args.no_dask else "")
           + f"; identical to single runs: {identical}")
+    if "robustness_plants_per_s" in out:
+        print(f"robustness: {out['robustness_plants_per_s']:.2f} plants/s batched, "
+              f"{out['robustness_plants_per_s_unbatched']:.2f} one run at a time; identical: "
+              f"{out['robustness_identical_to_unbatched']}")
     print(json.dumps(out))
+
+
+def robustness(plants: int) -> dict:
+    """Plant evaluations per second of `robustness`, batched and one run at a time (one core)."""
+    from mract.control.tuning import tune_mract
+    from mract.sysid.bench import identify_bench
+
+    base = config.load("mra-150")
+    nominal = identify_bench(base, arx=False)
+    gains = tune_mract(nominal)
+    variants = [R.perturbed_config(base, f) for f in R.perturbation_plan(plants, seed=7)]
+    jobs = [(a, None, None) for a in variants] + [(a, nominal, gains) for a in variants]
+    R.evaluate_batch(jobs[-1:])  # JIT
+    batched, bw, bc = timed(lambda: map_batches(InProcess(), R.evaluate_batch, jobs, R.MAX_BATCH), 1)
+    single, sw, _ = timed(lambda: R.evaluate_unbatched(jobs), 1)
+    return {"robustness_jobs": f"{plants} plants identified and tuned on themselves + the same {plants} "
+                               "under the nominal controller",
+            "robustness_plants_per_s": len(jobs) / bw[0], "robustness_plants_per_s_cpu_time": len(jobs) / bc[0],
+            "robustness_plants_per_s_unbatched": len(jobs) / sw[0],
+            "robustness_speedup_batched": sw[0] / bw[0],
+            "robustness_identical_to_unbatched": batched == single}
 
 
 if __name__ == "__main__":

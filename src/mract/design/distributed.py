@@ -162,11 +162,18 @@ def batch_parts(n_jobs: int, workers: int, max_batch: int) -> int:
 
 
 def map_batches(executor: Executor, fn: Callable[[list], list], jobs: Sequence, max_batch: int,
-                on_done: Callable[[], None] | None = None) -> list:
-    """fn(batch) -> one result per job of the batch, one batch per task; results flat, in job order."""
+                progress: Callable[[int, int], None] | None = None) -> list:
+    """fn(batch) -> one result per job of the batch, one batch per task; results flat, in job order.
+    progress(batches done, batches) after each batch."""
     batches = chunks(list(jobs), batch_parts(len(jobs), executor.workers, max_batch))
+    done = [0]
+
+    def tick() -> None:
+        done[0] += 1
+        progress(done[0], len(batches))
+
     out = []
-    for batch, res in zip(batches, executor.map(fn, batches, on_done=on_done)):
+    for batch, res in zip(batches, executor.map(fn, batches, on_done=tick if progress else None)):
         if len(res) != len(batch):
             raise RuntimeError(f"batch function {fn.__name__} returned {len(res)} results for {len(batch)} jobs")
         out += res
@@ -185,8 +192,8 @@ class BatchPlan:
     work_s: float
     finish: Callable[[list, str], dict]
 
-    def run(self, scheduler: str | None = None, on_done: Callable[[], None] | None = None) -> dict:
+    def run(self, scheduler: str | None = None, progress: Callable[[int, int], None] | None = None) -> dict:
         with executor_for(scheduler, work_s=self.work_s) as ex:
-            results = map_batches(ex, self.fn, self.jobs, self.max_batch, on_done)
+            results = map_batches(ex, self.fn, self.jobs, self.max_batch, progress)
             name = ex.name
         return self.finish(results, name)

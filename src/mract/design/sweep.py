@@ -2,9 +2,12 @@
 
 Each variant is the experiment's config with some ``section.key`` values replaced (through
 `Actuator.replace`, or `DesignSpec.replace` when the config is a design spec, so the variant is
-validated exactly like a hand-written file), written to a temporary TOML and passed to the
-experiment's ``run(config_path, out_subdir)``. Variants run on an executor (in-process, LocalCluster or
-a remote Dask cluster; `mract.design.distributed`) and come back in plan order.
+validated exactly like a hand-written file), written to a TOML and passed to the experiment. An
+experiment with a batch plan (`robustness`, `velocity-bound`) gives its jobs per variant, and the
+jobs of all variants are pooled and cut into batches that its batched simulator runs together;
+any other experiment runs whole, ``run(config_path, out_subdir)``, a few variants a batch. The
+batches are the units of work on an executor (in-process, LocalCluster or a remote Dask cluster;
+`mract.design.distributed`) and the results come back in plan order.
 
 Parameter syntax (``--param``): ``coil.resistance_ohm=3,4,5`` (values), ``clutch.gap_m=2e-4:5e-4:4``
 (lo:hi:n, evenly spaced), ``coil.resistance_ohm~normal(4,0.2)`` or ``~uniform(3,5)`` (Monte Carlo,
@@ -19,6 +22,7 @@ import itertools
 import json
 import math
 import re
+import sys
 import tempfile
 import tomllib
 from dataclasses import dataclass
@@ -30,6 +34,7 @@ from mract import config as cfg
 from mract.design import spec as spec_mod
 from mract.errors import InputError
 
+VARIANTS_PER_BATCH = 8  # chosen: an experiment without a batch plan runs whole; a few a task keep Dask's overhead small
 _DIST = re.compile(r"^(normal|uniform)\(\s*([^,]+?)\s*,\s*([^,]+?)\s*\)$")
 
 
@@ -144,21 +149,64 @@ def run_variant(task: tuple) -> dict:
         return run_fn(path, out_dir)
 
 
+def run_variants(tasks: list) -> list[dict]:
+    """One unit of work: a batch of variants of an experiment without a batch plan, one after another."""
+    return [run_variant(t) for t in tasks]
+
+
+def _batch_plan_of(exp):
+    """The experiment module's `batch_plan(config, out)` (a `distributed.BatchPlan`), or None."""
+    return getattr(sys.modules[exp.run.__module__], "batch_plan", None)
+
+
+def _run_plans(make_plan, texts: list[str], out: Path, executor, progress) -> list[dict]:
+    """Every variant's plan, their jobs pooled and cut into batches (one unit of work each, a batch
+    may span variants), each variant finished on its own results."""
+    from mract.design.distributed import map_batches
+
+    plans = []
+    for k, text in enumerate(texts):
+        out_dir = out / f"variant-{k:03d}"
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "variant.toml").write_text(text)
+        plans.append(make_plan(out_dir / "variant.toml", out_dir))
+    jobs = [j for p in plans for j in p.jobs]
+    results = map_batches(executor, plans[0].fn, jobs, plans[0].max_batch, progress)
+    metrics, start = [], 0
+    for p in plans:
+        metrics.append(p.finish(results[start:start + len(p.jobs)], executor.name))
+        start += len(p.jobs)
+    return metrics
+
+
 def run_sweep(experiment: str, config: str | None, variants: list[dict], metrics: list[str], out: Path,
               executor, progress: bool = True) -> list[dict]:
-    """Run `experiment` on every variant and collect `metrics`; writes sweep.csv / .json / .png into out."""
+    """Run `experiment` on every variant and collect `metrics`; writes sweep.csv / .json / .png into out.
+
+    An experiment with a batch plan (`robustness`, `velocity-bound`: a module-level `batch_plan`)
+    has the jobs of all its variants pooled into batches; any other runs VARIANTS_PER_BATCH variants
+    a unit of work at most (`run_variants`)."""
     from rich.progress import Progress
 
+    from mract.design.distributed import map_batches
     from mract.experiments.registry import get
 
     exp = get(experiment)
     path, kind = resolve_base(config, exp.default_config)
     texts = [variant_text(path, kind, v) for v in variants]  # all validated before anything runs
     out.mkdir(parents=True, exist_ok=True)
-    tasks = [(exp.run, t, str(out / f"variant-{k:03d}")) for k, t in enumerate(texts)]
+    make_plan = _batch_plan_of(exp)
     with Progress(transient=True, disable=not progress) as bar:
-        task = bar.add_task(f"sweep {experiment} on {executor.name}", total=len(tasks))
-        results = executor.map(run_variant, tasks, on_done=lambda: bar.advance(task))
+        task = bar.add_task(f"sweep {experiment} on {executor.name}", total=None)
+
+        def show(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        if make_plan is not None and texts:
+            results = _run_plans(make_plan, texts, out, executor, show)
+        else:
+            tasks = [(exp.run, t, str(out / f"variant-{k:03d}")) for k, t in enumerate(texts)]
+            results = map_batches(executor, run_variants, tasks, VARIANTS_PER_BATCH, show)
     rows = []
     for k, (v, res) in enumerate(zip(variants, results)):
         missing = [m for m in metrics if m not in res]

@@ -13,8 +13,9 @@ actually produced (`mract.sim.batch.monitor_step`). Four classes, in turn:
 * 3 breakaway: the joint starts stuck at +-q_in and delta ramps through the stuck clutch's
   transmissible torque: it must stay stuck while the demand fits and break loose the step it does not.
 
-The runs go through the batch kernel (`sim/batch.py`) in chunks, on Dask workers when the work is
-large; a few are re-run through the one-run path and must give the same numbers bit for bit.
+The runs go through the batch kernel (`sim/batch.py`) in batches of up to CHUNK_RUNS runs, each
+batch one unit of work (a Dask task when the work is large; `design.distributed.map_batches`); a
+few are re-run through the one-run path and must give the same numbers bit for bit.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from mract import config
-from mract.design.distributed import chunks, executor_for
+from mract.design.distributed import BatchPlan, executor_for, map_batches
 from mract.experiments.registry import register, write_metrics
 from mract.report import figures
 from mract.report.console import progress
@@ -96,25 +97,37 @@ def draw_runs(act, runs: int, seed: int):
     return B.Schedule(i_edges, i_levels), B.Schedule(d_edges, d_levels), qd0, cls
 
 
-def _slice(sch: B.Schedule, rows) -> B.Schedule:
-    return B.Schedule(sch.edges[rows], sch.levels[rows])
+def run_jobs(act, currents: B.Schedule, t_ext: B.Schedule, qd0) -> list:
+    """One job per run: (config, current edges, levels, disturbance edges, levels, qd0)."""
+    return [(act, currents.edges[r], currents.levels[r], t_ext.edges[r], t_ext.levels[r], qd0[r])
+            for r in range(qd0.size)]
 
 
-def _run_chunk(job):
-    """One unit of work (a Dask task): a contiguous chunk of runs through the batch kernel."""
-    act, rows, currents, t_ext, qd0 = job
-    return B.simulate_batch(act, DURATION_S, currents, t_ext, qd0)
+def run_batch(jobs: list) -> list[np.ndarray]:
+    """One unit of work (a Dask task): each job's statistics (N_ST), its consecutive runs on one config
+    stepped by one batch-kernel call."""
+    out = []
+    start = 0
+    while start < len(jobs):
+        act = jobs[start][0]
+        end = start + 1
+        while end < len(jobs) and jobs[end][0] is act:  # a sweep's batch may span several variants
+            end += 1
+        part = jobs[start:end]
+        stack = [np.stack([j[k] for j in part]) for k in range(1, 6)]
+        out += list(B.simulate_batch(act, DURATION_S, B.Schedule(stack[0], stack[1]), B.Schedule(stack[2], stack[3]),
+                                     stack[4]))
+        start = end
+    return out
 
 
-def run_all(act, currents, t_ext, qd0, scheduler=None, on_chunk=None) -> np.ndarray:
-    """Statistics of every run, (runs, N_ST), in run order."""
-    rows = list(range(qd0.size))
-    parts = max(1, math.ceil(len(rows) / CHUNK_RUNS))
-    jobs = [(act, c, _slice(currents, c), _slice(t_ext, c), qd0[c]) for c in chunks(rows, parts)]
-    with executor_for(scheduler, work_s=RUN_COST_S * len(rows)) as ex:
-        results = ex.map(_run_chunk, jobs, on_done=on_chunk)
+def run_all(act, currents, t_ext, qd0, scheduler=None, progress=None):
+    """Statistics of every run, (runs, N_ST), in run order, and where they ran."""
+    jobs = run_jobs(act, currents, t_ext, qd0)
+    with executor_for(scheduler, work_s=RUN_COST_S * len(jobs)) as ex:
+        stats = np.vstack(map_batches(ex, run_batch, jobs, CHUNK_RUNS, progress))
         where = ex.name
-    return np.vstack(results), where
+    return stats, where
 
 
 def single_run(act, currents, t_ext, qd0, r):
@@ -132,20 +145,25 @@ def single_run(act, currents, t_ext, qd0, r):
           reference={"max_bound_violation": "0 (proof)", "invariance_violations": "0 (proof)"})
 def run(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 2024,
         scheduler: str | None = None) -> dict:
+    with progress("velocity-bound batches") as bar:
+        return batch_plan(config_ref, out, runs, seed).run(scheduler, bar)
+
+
+def batch_plan(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 2024) -> BatchPlan:
+    """The experiment as a `BatchPlan`: one job per run, CHUNK_RUNS runs a batch (`run_batch`);
+    `run` and `mract sweep` execute it."""
     loaded = config.load(config_ref or "antagonistic-joint")
     act = config.as_antagonistic_pair(loaded)
     B.check_batch_plant(act)
-    qin = B.input_speed(act)
     currents, t_ext, qd0, cls = draw_runs(act, runs, seed)
-    with progress("velocity-bound batches") as bar:
-        done = [0]
-        total = max(1, math.ceil(runs / CHUNK_RUNS))
+    return BatchPlan(run_jobs(act, currents, t_ext, qd0), run_batch, CHUNK_RUNS, RUN_COST_S * runs,
+                     lambda results, where: _finish(Path(out), act, loaded, seed, currents, t_ext, qd0, cls,
+                                                    np.vstack(results), where))
 
-        def tick():
-            done[0] += 1
-            bar(done[0], total)
 
-        stats, where = run_all(act, currents, t_ext, qd0, scheduler, tick)
+def _finish(out: Path, act, loaded, seed, currents, t_ext, qd0, cls, stats, where) -> dict:
+    runs = qd0.size
+    qin = B.input_speed(act)
     tol = B.TOLERANCE_RAD_S
     viol = stats[:, B.ST_VIOLATION]
     speed = stats[:, B.ST_SPEED]
