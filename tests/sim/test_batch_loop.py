@@ -57,3 +57,35 @@ def test_bad_runs_are_refused():
         simulate_closed_loop([ClosedLoopRun(act.replace(**{"mechanics.mode": "prescribed"}), 0.1, Chirp(0.0))])
     with pytest.raises(InputError):
         simulate_closed_loop([ClosedLoopRun(act, 0.1, Chirp(0.0), log_every=0)])
+
+
+def test_mract_controllers_stepped_together_equal_single_runs():
+    """`MractBatch` (every run's mract controller in one compiled call a tick) against the Python
+    objects: trajectories, commands and the clamp counter, with and without the hysteresis and
+    creep inverses, on references that leave the identified torque range."""
+    from mract.control.torque import make_controller
+    from mract.sim.batch_mract import MractBatch
+    from mract.sysid.bench import identify_bench
+    from mract.sysid.signals import parse_reference
+
+    base = config.load("mra-150")
+    models = identify_bench(base, arx=False)
+    plants = [base, base.replace(**{"coil.inductance_H": 0.09, "field.hysteresis_alpha": 0.97})]
+    refs = ["sine:amp=30,offset=20,freq=8", "step:amp=20,offset=10,t0=0.05", "sine:amp=2,offset=20,freq=40"]
+    options = [{}, {"hysteresis_inverse": False, "creep_inverse": False}]
+
+    def make(a, ref, opt):
+        return make_controller("mract", models, parse_reference(ref), a.motor.speed_rpm, **opt)
+
+    cases = [(a, ref, opt, d, seed) for a in plants for ref in refs for opt in options
+             for d, seed in ((0.15, None), (0.1, 5))]
+    runs = [ClosedLoopRun(a, d, make(a, ref, opt), seed=seed) for a, ref, opt, d, seed in cases]
+    assert MractBatch.covers([r.controller for r in runs])
+    batch = simulate_closed_loop(runs)
+    clamped = []
+    for (a, ref, opt, d, seed), run, res in zip(cases, runs, batch):
+        ctrl = make(a, ref, opt)
+        _equal(simulate(a, d, controller=ctrl, seed=seed), res)
+        assert run.controller.reference_clamped_fraction == ctrl.reference_clamped_fraction
+        clamped.append(ctrl.reference_clamped_fraction)
+    assert max(clamped) > 0.0 and min(clamped) == 0.0

@@ -26,6 +26,7 @@ from mract.config import Actuator
 from mract.errors import InputError, check_memory
 from mract.sim import kernels as K
 from mract.sim import layout as L
+from mract.sim.batch_mract import MractBatch
 from mract.sim.loop import RPM, SimResult, draw_noise, simulate
 from mract.sim.plant import build, set_initial
 
@@ -149,19 +150,31 @@ def _run_group(runs: list[ClosedLoopRun], plants: list) -> list[SimResult]:
         if hasattr(c, "reset"):
             c.reset()
     t_tick = np.arange(n_max) * dt * m
+    vec = MractBatch(ctrls, t_tick, tick_of) if MractBatch.covers(ctrls) else None
+    if vec is not None:
+        over = np.abs(vec.motor_rpm) > np.array(limits)
+        if over.any():
+            raise InputError("controller motor_rpm", float(vec.motor_rpm[over][0]), "|speed| <= motor.speed_limit_rpm")
     _measure_all(n, gp, gs, cp, cs, noise, meas, 0)
     active = n
     for tick in range(n_max):
         while tick_of[active - 1] <= tick:
             active -= 1
-        t = float(t_tick[tick])
-        for b in range(active):
-            i0, i1, w_rpm = ctrls[b].step(t, meas[b, tick])
-            if abs(w_rpm) > limits[b]:
-                raise InputError("controller motor_rpm", w_rpm, f"|speed| <= {runs[order[b]].act.motor.speed_limit_rpm:g}")
-            i_cmd[b, tick, 0], i_cmd[b, tick, 1], motor_cmd[b, tick] = i0, i1, w_rpm * RPM
+        if vec is not None:  # every run's controller at once
+            i_cmd[:, tick, 0] = vec.step(tick, meas[:, tick, L.M_HALL0], active)
+            motor_cmd[:, tick] = vec.motor_rpm * RPM
+        else:
+            t = float(t_tick[tick])
+            for b in range(active):
+                i0, i1, w_rpm = ctrls[b].step(t, meas[b, tick])
+                if abs(w_rpm) > limits[b]:
+                    raise InputError("controller motor_rpm", w_rpm,
+                                     f"|speed| <= {runs[order[b]].act.motor.speed_limit_rpm:g}")
+                i_cmd[b, tick, 0], i_cmd[b, tick, 1], motor_cmd[b, tick] = i0, i1, w_rpm * RPM
         _step_tick(active, gp, gs, cp, cs, preisach, bouc_wen, i_cmd, motor_cmd, t_ext, unused, unused, noise, meas,
                    tick, 1, log, every_of, PYTHON_CONTROLLER, unused, tick_of)
+    if vec is not None:
+        vec.finish()
     out: list[SimResult | None] = [None] * n
     names = L.log_columns()
     for b, k in enumerate(order):
