@@ -42,9 +42,10 @@ SPREAD = 0.3
 YIELD_COEFF_PER_K = 0.01
 BANDWIDTH_FREQS_HZ = (0.5, 5.0, 10.0, 20.0, 30.0, 40.0, 60.0, 80.0)
 DEMAND_NM, SINE, STEP = 20.0, "sine:amp=4,offset=20,freq=2.5", "step:amp=20,offset=10,t0=0.3"
-# single-core cost of one plant in a batch, for picking the executor (benchmarks/monte_carlo.py):
-# identified and tuned on itself, and its closed-loop runs alone
-PLANT_IDENTIFIED_S, PLANT_RUNS_S = 3.0, 1.0
+# measured single-core cost of one plant in a batch (13 Dec 2026, load ~4), for picking the executor:
+# identified and tuned on itself (identification ~1.5 s, most of it the two-lag fits), and its
+# closed-loop runs alone
+PLANT_IDENTIFIED_S, PLANT_RUNS_S = 1.7, 0.2
 MAX_BATCH = 25  # plants a batch: enough to spread each tick's kernel call, logs of ~50 MB
 
 
