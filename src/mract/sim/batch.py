@@ -155,12 +155,13 @@ def _init_stats(st):
     st[ST_EXCESS] = -1e300
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
-def run_batch(gp, cp, gs0, cs0, preisach0, preisach, bouc_wen, n_ticks, motor_speed, i_edges, i_levels,
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
+def run_batch(gp, cp, gs0, cs0, gs, cs, preisach0, preisach, bouc_wen, n_ticks, motor_speed, i_edges, i_levels,
               d_edges, d_levels, qd0, mon, stats):
     """Step every run r = 0 .. len(qd0) - 1 for n_ticks controller ticks (open loop, free joint, two
-    clutches); stats[r] gets its statistics. Each run starts from gs0, cs0 and the relay states of
-    preisach0 (working copy: preisach; both None without that model)."""
+    clutches); stats[r] gets its statistics. Each run starts from gs0, cs0 (working copies: gs, cs)
+    and the relay states of preisach0 (working copy: preisach; both None without that model).
+    Compiled without reference counting, as `kernels.run_ticks` is (so it allocates nothing)."""
     m = int(gp[L.GP_STEPS_PER_TICK])
     kb = cp[0, L.CP_KB]
     kd = gp[L.GP_KD]
@@ -169,13 +170,17 @@ def run_batch(gp, cp, gs0, cs0, preisach0, preisach, bouc_wen, n_ticks, motor_sp
     # differently, and the last bit of q would differ from the one-run path)
     n_clutch = int(gp[L.GP_NCLUTCH])
     mode = gp[L.GP_MODE]
-    gs = np.empty_like(gs0)
-    cs = np.empty_like(cs0)
     for r in range(qd0.size):
-        gs[:] = gs0
-        cs[:] = cs0
+        # element loops, not slice copies: a slice copy may allocate, which needs reference counting
+        for i in range(gs0.size):
+            gs[i] = gs0[i]
+        for k in range(cs0.shape[0]):
+            for i in range(cs0.shape[1]):
+                cs[k, i] = cs0[k, i]
         if preisach is not None:
-            preisach[:] = preisach0
+            for k in range(preisach0.shape[0]):
+                for i in range(preisach0.shape[1]):
+                    preisach[k, i] = preisach0[k, i]
         gs[L.GS_QD] = qd0[r]
         for k in range(2):  # slip modes from the initial slip signs, as set_initial does
             slip = gs[L.GS_QIN] * cp[k, L.CP_DIR] - qd0[r]
@@ -260,7 +265,8 @@ def simulate_batch(act: Actuator, duration_s: float, currents: Schedule, t_ext: 
     set_initial(plant, 0.0, 0.0, w)
     stats = np.zeros((runs, N_ST))
     work = None if plant.preisach is None else plant.preisach.copy()
-    run_batch(plant.gp, plant.cp, plant.gs, plant.cs, plant.preisach, work, plant.bouc_wen, n_ticks, w,
+    run_batch(plant.gp, plant.cp, plant.gs, plant.cs, np.empty_like(plant.gs), np.empty_like(plant.cs),
+              plant.preisach, work, plant.bouc_wen, n_ticks, w,
               np.ascontiguousarray(currents.edges, dtype=np.int64),
               np.ascontiguousarray(currents.levels, dtype=float), np.ascontiguousarray(t_ext.edges, dtype=np.int64),
               np.ascontiguousarray(t_ext.levels, dtype=float), qd0, monitor_params(act), stats)

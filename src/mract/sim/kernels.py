@@ -411,7 +411,7 @@ def _log_row(gs, cs, n_clutch, i_cmd0, i_cmd1, t_ext, total, log, i):
         log[i, base + 7] = cs[k, CS_MODE]
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def run_ticks(gp, gs, cp, cs, preisach, bouc_wen,
               i_cmd, motor_cmd, t_ext, q_imp, v_imp, noise, meas,
               tick0, n_ticks, log, log_every, ctrl_kind, ctrl_p, ctrl_s, ctrl_ref):
