@@ -123,7 +123,7 @@ def monitor_step(st, mon, qd0, t, q_prev, v_prev, m0_prev, m1_prev, v, t_ext, tm
     stuck0 = m0_prev == 0.0 and v_prev == qin
     stuck1 = m1_prev == 0.0 and v_prev == -qin
     if stuck0 or stuck1:
-        demand = kd * v_prev + grav * math.sin(q_prev) - t_ext
+        demand = kd * v_prev + (grav * math.sin(q_prev) if grav != 0.0 else 0.0) - t_ext  # balanced: no sine
         cap = 0.0
         held = 0.0
         still = True
@@ -189,11 +189,19 @@ def run_batch(gp, cp, gs0, cs0, gs, cs, preisach0, preisach, bouc_wen, n_ticks, 
         _init_stats(st)
         i_seg = 0
         d_seg = 0
+        # the field chains are stepped until they settle under the current command (exact: see
+        # kernels.field_chain_settles); no NaN sentinel, which fastmath may assume away
+        seg_loaded = -1
+        c0 = c1 = 0.0
+        settled0 = settled1 = False
         for tick in range(n_ticks):
             while i_seg + 1 < i_edges.shape[1] and tick >= i_edges[r, i_seg + 1]:
                 i_seg += 1
-            c0 = i_levels[r, i_seg, 0]
-            c1 = i_levels[r, i_seg, 1]
+            if i_seg != seg_loaded:  # a new command: both chains step again until they settle
+                seg_loaded = i_seg
+                c0 = i_levels[r, i_seg, 0]
+                c1 = i_levels[r, i_seg, 1]
+                settled0 = settled1 = False
             for sub in range(m):
                 step = tick * m + sub
                 while d_seg + 1 < d_edges.shape[1] and step >= d_edges[r, d_seg + 1]:
@@ -203,8 +211,8 @@ def run_batch(gp, cp, gs0, cs0, gs, cs, preisach0, preisach, bouc_wen, n_ticks, 
                 v_prev = gs[L.GS_QD]
                 m0_prev = cs[0, L.CS_MODE]
                 m1_prev = cs[1, L.CS_MODE]
-                K._plant_step(gp, gs, cp, cs, c0, c1, motor_speed, t_ext, 0.0, 0.0,
-                              preisach, bouc_wen, n_clutch, mode)
+                _, settled0, settled1 = K._plant_step_settling(gp, gs, cp, cs, c0, c1, motor_speed, t_ext, 0.0, 0.0,
+                                                               preisach, bouc_wen, n_clutch, mode, settled0, settled1)
                 monitor_step(st, mon, qd0[r], gs[L.GS_T], q_prev, v_prev, m0_prev, m1_prev, gs[L.GS_QD], t_ext,
                              cs[0, L.CS_TM], cs[1, L.CS_TM], cs[0, L.CS_MODE], cs[1, L.CS_MODE],
                              cs[0, L.CS_TORQUE], cs[1, L.CS_TORQUE], kb, kd, grav)

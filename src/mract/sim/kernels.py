@@ -112,6 +112,29 @@ def field_chain_step(cp, cs, k, i_cmd, dt, preisach, bouc_wen):
     cs[k, CS_TM] = cp[k, CP_KYIELD] * tau + cp[k, CP_DRAG]
 
 
+# the per-clutch state a field-chain step reads: equal before and after a step means a fixed point
+CHAIN_STATE = (CS_I, CS_INTEG, CS_Z, CS_XPREV, CS_B_FAST, CS_B_SLOW, CS_B_HALL, CS_TAU, CS_P_LO, CS_P_HI, CS_P_OUT)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def field_chain_settles(cp, cs, k, i_cmd, dt, preisach, bouc_wen):
+    """`field_chain_step`, returning True when the step left every state it reads unchanged.
+
+    The step is a deterministic function of that state and its inputs (the command, cp and the
+    hysteresis arrays, which hold still), so after such a step every further step with the same command
+    would write the same numbers again: the caller may skip them until the command changes. The first-order
+    lags settle to a fixed point of their floating-point update a few hundred ms after a command step.
+    (Preisach relays need no check: re-evaluating them at the same current sets them the same way.)
+    """
+    before = (cs[k, CS_I], cs[k, CS_INTEG], cs[k, CS_Z], cs[k, CS_XPREV], cs[k, CS_B_FAST], cs[k, CS_B_SLOW],
+              cs[k, CS_B_HALL], cs[k, CS_TAU], cs[k, CS_P_LO], cs[k, CS_P_HI], cs[k, CS_P_OUT])
+    field_chain_step(cp, cs, k, i_cmd, dt, preisach, bouc_wen)
+    same = True
+    for j in range(len(CHAIN_STATE)):
+        same = same and cs[k, CHAIN_STATE[j]] == before[j]
+    return same
+
+
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
 def _preisach_output(preisach, cs, k, i):
     """Discrete Preisach output sum_r w_r s_r for current i; relays: s_r = +1 once i >= up_r, -1 once i <= down_r.
@@ -348,6 +371,27 @@ def _plant_step(gp, gs, cp, cs, i_cmd0, i_cmd1, motor_speed, t_ext, q_imp, v_imp
     field_chain_step(cp, cs, 0, i_cmd0, dt, preisach, bouc_wen)
     if n_clutch > 1:
         field_chain_step(cp, cs, 1, i_cmd1, dt, preisach, bouc_wen)
+    return _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, mode, dt)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _plant_step_settling(gp, gs, cp, cs, i_cmd0, i_cmd1, motor_speed, t_ext, q_imp, v_imp, preisach, bouc_wen,
+                         n_clutch, mode, settled0, settled1):
+    """`_plant_step` for a caller that knows when the commands change: a clutch whose chain has settled
+    (`field_chain_settles`) under the command it still gets is not stepped. Returns (total torque,
+    settled0, settled1); pass False for a clutch whose command changed."""
+    dt = gp[GP_DT]
+    if not settled0:
+        settled0 = field_chain_settles(cp, cs, 0, i_cmd0, dt, preisach, bouc_wen)
+    if n_clutch > 1 and not settled1:
+        settled1 = field_chain_settles(cp, cs, 1, i_cmd1, dt, preisach, bouc_wen)
+    total = _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, mode, dt)
+    return total, settled0, settled1
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, mode, dt):
+    """The plant step after the field chains: mechanics, torque sensor, clock; returns the total torque."""
     gs[GS_QIN] = gp[GP_BETA] * motor_speed
     if mode == MODE_FREE:
         joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt)
