@@ -5,7 +5,10 @@ import pytest
 
 from mract.errors import InputError
 from mract.sim import batch as B
+from mract.sim import kernels as K
+from mract.sim import layout as L
 from mract.sim.loop import simulate
+from mract.sim.plant import build
 
 
 def random_schedules(act, runs, seed, duration=0.6):
@@ -49,3 +52,47 @@ def test_batch_rejects_plants_it_does_not_cover(mra, joint):
     bad = B.Schedule(np.array([[0, 5, 5]]), np.zeros((1, 3)))
     with pytest.raises(InputError, match="increasing"):
         B.simulate_batch(joint, 0.1, sch, bad, np.zeros(1))
+
+
+def steps_to_settle(act, currents, limit=20000):
+    """Plant steps until both field chains reach a fixed point under constant commands (kernels.field_chain_settles),
+    and the plant then."""
+    plant = build(act)
+    dt = plant.gp[L.GP_DT]
+    for n in range(1, limit):
+        done = [K.field_chain_settles(plant.cp, plant.cs, k, currents[k], dt, plant.preisach, plant.bouc_wen)
+                for k in range(2)]
+        if all(done):
+            return n, plant
+    raise AssertionError(f"no fixed point within {limit} steps")
+
+
+@pytest.mark.parametrize("hysteresis", ["none", "bouc-wen", "preisach"])
+def test_a_settled_field_chain_is_a_fixed_point(joint, hysteresis):
+    """What the batch's skip relies on: once a step leaves the chain's state unchanged, further steps do too."""
+    act = joint.replace(**{"field.hysteresis": hysteresis, "field.preisach_cells": 6})
+    n, plant = steps_to_settle(act, (0.2, 0.05))
+    assert 100 < n < 6000  # the lags settle to the last bit in well under 0.6 s at 10 kHz
+    cs, relays = plant.cs.copy(), None if plant.preisach is None else plant.preisach.copy()
+    for _ in range(50):
+        for k, i in enumerate((0.2, 0.05)):
+            K.field_chain_step(plant.cp, plant.cs, k, i, plant.gp[L.GP_DT], plant.preisach, plant.bouc_wen)
+    assert np.array_equal(plant.cs, cs)
+    assert relays is None or np.array_equal(plant.preisach, relays)
+
+
+def test_batch_skipping_settled_chains_is_bit_identical(joint):
+    """Currents held for 0.7 s (chains settle, then are skipped) and switched: still the one-run path bit for bit."""
+    duration = 1.4
+    n_ticks = B.n_ticks_for(joint, duration)
+    m = round(joint.sim.plant_rate_Hz / joint.control.rate_Hz)
+    levels = np.array([[[0.2, 0.05], [0.08, 0.25]], [[0.12, 0.12], [0.3, 0.01]]])
+    assert steps_to_settle(joint, levels[0, 0])[0] < 0.7 * joint.sim.plant_rate_Hz
+    currents = B.Schedule(np.array([[0, 700], [0, 700]], dtype=np.int64), levels)
+    t_ext = B.Schedule(np.array([[0, 9000], [0, 3000]], dtype=np.int64), np.array([[0.0, 4.0], [-3.0, 20.0]]))
+    qd0 = np.array([0.0, B.input_speed(joint)])
+    stats = B.simulate_batch(joint, duration, currents, t_ext, qd0)
+    for r in range(qd0.size):
+        res = simulate(joint, duration, currents=currents.expand(r, n_ticks), t_ext=t_ext.expand(r, n_ticks * m),
+                       qd0=qd0[r], log_every=1)
+        assert np.array_equal(stats[r], B.monitor_log(joint, res, qd0[r])), r
