@@ -9,7 +9,7 @@ Full models: the `dasa-hall` and `mra-150` locked benches as configured (Bouc-We
 lag, creep, Hall sensor with a 2 kHz bandwidth, ADC, noise, torque sensor bandwidth and noise) under
 the compiled torque PI (`realtime_factor_full_bouc_wen`: the slower of the two), and `mra-150` with a
 16-cell Preisach model (`realtime_factor_preisach`). `profile_mra150_ns_per_step` removes one part at
-a time: where the time goes.
+a time: where the time goes (wall clock and CPU time).
 
 Peer: the reduced scenario for `scipy.integrate.solve_ivp` (RK45) as a careful user would write it:
 a scalar right-hand side (floats and `math`, no arrays) with the same states (per clutch: amplifier
@@ -238,9 +238,11 @@ def realtime(fn, act, duration, repeat):
     cpus = []
     _, walls = timed(lambda: fn(act, duration), repeat, cpus)
     # CPU time beside wall time: on a shared machine the wall clock also counts waiting for a core
+    steps = duration * act.sim.plant_rate_Hz
     return {"best": duration / min(walls), "median": duration / float(np.median(walls)),
             "median_cpu": duration / float(np.median(cpus)),
-            "ns_per_plant_step": float(np.median(walls)) / (duration * act.sim.plant_rate_Hz) * 1e9}
+            "ns_per_plant_step": float(np.median(walls)) / steps * 1e9,
+            "ns_per_plant_step_cpu": float(np.median(cpus)) / steps * 1e9}
 
 
 def main():
@@ -258,6 +260,7 @@ def main():
     out["realtime_factor_best"] = reduced["best"]
     out["realtime_factor_cpu_time"] = reduced["median_cpu"]
     out["ns_per_plant_step"] = reduced["ns_per_plant_step"]
+    out["ns_per_plant_step_cpu_time"] = reduced["ns_per_plant_step_cpu"]
 
     full = {}
     for name in ("dasa-hall", "mra-150"):
@@ -279,14 +282,16 @@ def main():
              "ideal sensors": {"sensors.hall_noise_V": 0.0, "sensors.torque_noise_Nm": 0.0,
                                "sensors.hall_bandwidth_Hz": 0.0, "sensors.torque_bandwidth_Hz": 0.0},
              "open loop": None}
-    prof = {}
+    prof, prof_cpu = {}, {}
     for label, change in parts.items():
         if change is None:
             fn = lambda a, d: simulate(a, d, currents=lambda t: np.c_[1.0 + 0.5 * np.sin(2 * math.pi * 5 * t), 0 * t])
-            prof[label] = realtime(fn, mra, args.duration, args.repeat)["ns_per_plant_step"]
+            r = realtime(fn, mra, args.duration, args.repeat)
         else:
-            prof[label] = realtime(run_full, mra.replace(**change), args.duration, args.repeat)["ns_per_plant_step"]
+            r = realtime(run_full, mra.replace(**change), args.duration, args.repeat)
+        prof[label], prof_cpu[label] = r["ns_per_plant_step"], r["ns_per_plant_step_cpu"]
     out["profile_mra150_ns_per_step"] = prof
+    out["profile_mra150_ns_per_step_cpu_time"] = prof_cpu  # the ablation's differences, without other load
 
     # the peer: warm, full duration, the same statistics, at two tolerances
     mract_median_s = args.duration / reduced["median"]
