@@ -2,9 +2,11 @@
 
 Each run has its own piecewise-constant schedules (clutch currents by controller tick, external
 torque by plant step: `Schedule`) and initial speed, on the plant of one config. The runs advance
-through the same `kernels._plant_step` as `mract.sim.loop.simulate`, so a batch gives bit for bit the
-trajectories of the one-run path (`tests/sim/test_batch.py`; `benchmarks/monte_carlo.py` checks it on
-every batch it times). Instead of a log, each run keeps the statistics of paper C Prop. 1 that
+through the same field-chain and mechanics steps as `mract.sim.loop.simulate`
+(`kernels._plant_step_settling`: a clutch whose chain has settled to a fixed point under its held
+command is not stepped again until the command changes, which changes no number), so a batch gives
+bit for bit the trajectories of the one-run path (`tests/sim/test_batch.py`;
+`benchmarks/monte_carlo.py` checks it on every batch it times). Instead of a log, each run keeps the statistics of paper C Prop. 1 that
 `velocity-bound` needs, updated step by step (`monitor_step`); `monitor_log` computes the same
 statistics from a one-run log, with the same code.
 
@@ -123,7 +125,7 @@ def monitor_step(st, mon, qd0, t, q_prev, v_prev, m0_prev, m1_prev, v, t_ext, tm
     stuck0 = m0_prev == 0.0 and v_prev == qin
     stuck1 = m1_prev == 0.0 and v_prev == -qin
     if stuck0 or stuck1:
-        demand = kd * v_prev + grav * math.sin(q_prev) - t_ext
+        demand = kd * v_prev + (grav * math.sin(q_prev) if grav != 0.0 else 0.0) - t_ext  # balanced: no sine
         cap = 0.0
         held = 0.0
         still = True
@@ -155,12 +157,13 @@ def _init_stats(st):
     st[ST_EXCESS] = -1e300
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
-def run_batch(gp, cp, gs0, cs0, preisach0, preisach, bouc_wen, n_ticks, motor_speed, i_edges, i_levels,
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
+def run_batch(gp, cp, gs0, cs0, gs, cs, preisach0, preisach, bouc_wen, n_ticks, motor_speed, i_edges, i_levels,
               d_edges, d_levels, qd0, mon, stats):
     """Step every run r = 0 .. len(qd0) - 1 for n_ticks controller ticks (open loop, free joint, two
-    clutches); stats[r] gets its statistics. Each run starts from gs0, cs0 and the relay states of
-    preisach0 (working copy: preisach; both None without that model)."""
+    clutches); stats[r] gets its statistics. Each run starts from gs0, cs0 (working copies: gs, cs)
+    and the relay states of preisach0 (working copy: preisach; both None without that model).
+    Compiled without reference counting, as `kernels.run_ticks` is (so it allocates nothing)."""
     m = int(gp[L.GP_STEPS_PER_TICK])
     kb = cp[0, L.CP_KB]
     kd = gp[L.GP_KD]
@@ -169,13 +172,17 @@ def run_batch(gp, cp, gs0, cs0, preisach0, preisach, bouc_wen, n_ticks, motor_sp
     # differently, and the last bit of q would differ from the one-run path)
     n_clutch = int(gp[L.GP_NCLUTCH])
     mode = gp[L.GP_MODE]
-    gs = np.empty_like(gs0)
-    cs = np.empty_like(cs0)
     for r in range(qd0.size):
-        gs[:] = gs0
-        cs[:] = cs0
+        # element loops, not slice copies: a slice copy may allocate, which needs reference counting
+        for i in range(gs0.size):
+            gs[i] = gs0[i]
+        for k in range(cs0.shape[0]):
+            for i in range(cs0.shape[1]):
+                cs[k, i] = cs0[k, i]
         if preisach is not None:
-            preisach[:] = preisach0
+            for k in range(preisach0.shape[0]):
+                for i in range(preisach0.shape[1]):
+                    preisach[k, i] = preisach0[k, i]
         gs[L.GS_QD] = qd0[r]
         for k in range(2):  # slip modes from the initial slip signs, as set_initial does
             slip = gs[L.GS_QIN] * cp[k, L.CP_DIR] - qd0[r]
@@ -184,11 +191,19 @@ def run_batch(gp, cp, gs0, cs0, preisach0, preisach, bouc_wen, n_ticks, motor_sp
         _init_stats(st)
         i_seg = 0
         d_seg = 0
+        # the field chains are stepped until they settle under the current command (exact: see
+        # kernels.field_chain_settles); no NaN sentinel, which fastmath may assume away
+        seg_loaded = -1
+        c0 = c1 = 0.0
+        settled0 = settled1 = False
         for tick in range(n_ticks):
             while i_seg + 1 < i_edges.shape[1] and tick >= i_edges[r, i_seg + 1]:
                 i_seg += 1
-            c0 = i_levels[r, i_seg, 0]
-            c1 = i_levels[r, i_seg, 1]
+            if i_seg != seg_loaded:  # a new command: both chains step again until they settle
+                seg_loaded = i_seg
+                c0 = i_levels[r, i_seg, 0]
+                c1 = i_levels[r, i_seg, 1]
+                settled0 = settled1 = False
             for sub in range(m):
                 step = tick * m + sub
                 while d_seg + 1 < d_edges.shape[1] and step >= d_edges[r, d_seg + 1]:
@@ -198,8 +213,8 @@ def run_batch(gp, cp, gs0, cs0, preisach0, preisach, bouc_wen, n_ticks, motor_sp
                 v_prev = gs[L.GS_QD]
                 m0_prev = cs[0, L.CS_MODE]
                 m1_prev = cs[1, L.CS_MODE]
-                K._plant_step(gp, gs, cp, cs, c0, c1, motor_speed, t_ext, 0.0, 0.0,
-                              preisach, bouc_wen, n_clutch, mode)
+                _, settled0, settled1 = K._plant_step_settling(gp, gs, cp, cs, c0, c1, motor_speed, t_ext, 0.0, 0.0,
+                                                               preisach, bouc_wen, n_clutch, mode, settled0, settled1)
                 monitor_step(st, mon, qd0[r], gs[L.GS_T], q_prev, v_prev, m0_prev, m1_prev, gs[L.GS_QD], t_ext,
                              cs[0, L.CS_TM], cs[1, L.CS_TM], cs[0, L.CS_MODE], cs[1, L.CS_MODE],
                              cs[0, L.CS_TORQUE], cs[1, L.CS_TORQUE], kb, kd, grav)
@@ -260,7 +275,8 @@ def simulate_batch(act: Actuator, duration_s: float, currents: Schedule, t_ext: 
     set_initial(plant, 0.0, 0.0, w)
     stats = np.zeros((runs, N_ST))
     work = None if plant.preisach is None else plant.preisach.copy()
-    run_batch(plant.gp, plant.cp, plant.gs, plant.cs, plant.preisach, work, plant.bouc_wen, n_ticks, w,
+    run_batch(plant.gp, plant.cp, plant.gs, plant.cs, np.empty_like(plant.gs), np.empty_like(plant.cs),
+              plant.preisach, work, plant.bouc_wen, n_ticks, w,
               np.ascontiguousarray(currents.edges, dtype=np.int64),
               np.ascontiguousarray(currents.levels, dtype=float), np.ascontiguousarray(t_ext.edges, dtype=np.int64),
               np.ascontiguousarray(t_ext.levels, dtype=float), qd0, monitor_params(act), stats)
