@@ -273,12 +273,20 @@ def fit_two_lags(log: SensorLog, column: int, t_step_s: float, static: MonotoneM
     if static is not None:
         y = static.inverse_evaluate(y)
     dt = log.dt
+    # The offset and drift columns are the same for every (tau_1, tau_2): project them out once
+    # (orthonormal basis q), so each candidate's least squares is one column against y_perp.
+    q, _ = np.linalg.qr(np.c_[np.ones_like(t), t - t[0]])
+    y_perp = y - q @ (q.T @ y)
+    first: dict = {}
 
     def sse(t1, t2):
-        x = _lag_filter(_lag_filter(i, t1, dt), t2, dt)
-        phi = np.c_[x, np.ones_like(x), t - t[0]]
-        coef, *_ = np.linalg.lstsq(phi, y, rcond=None)
-        return float(np.sum((phi @ coef - y) ** 2))
+        if t1 not in first:
+            first[t1] = _lag_filter(i, t1, dt)
+        x = _lag_filter(first[t1], t2, dt)
+        x_perp = x - q @ (q.T @ x)
+        xx = float(x_perp @ x_perp)
+        r = y_perp - (float(x_perp @ y_perp) / xx) * x_perp if xx > 0.0 else y_perp
+        return float(r @ r)
 
     slow = np.logspace(math.log10(dt), math.log10(tau_max_s), 40)
     fast = np.r_[0.0, np.logspace(math.log10(0.05 * dt), math.log10(0.2), 30)]
