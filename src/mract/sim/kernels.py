@@ -467,6 +467,10 @@ def run_ticks(gp, gs, cp, cs, preisach, bouc_wen,
     and ctrl_kind 2 is a Python controller that measured and filled in the commands before the call.
     Plant-rate arrays (t_ext, q_imp, v_imp) are indexed by the global plant step; one log row is
     written every `log_every` plant steps.
+
+    Compiled without reference counting (_nrt=False; it allocates nothing, and its callees must not
+    either): with it, every inlined helper that takes arrays got an atomic incref/decref pair per
+    call, about 40 % of a step, and those opaque calls kept the state out of registers.
     """
     _ticks(gp, gs, cp, cs, preisach, bouc_wen, i_cmd, motor_cmd, t_ext, q_imp, v_imp, noise, meas,
            tick0, n_ticks, log, log_every, ctrl_kind, ctrl_p, ctrl_s, ctrl_ref, int(gp[GP_NCLUTCH]), gp[GP_MODE])
