@@ -41,7 +41,7 @@ DISTURBANCE_SEGMENTS = 48
 SETTLE_S = 0.2  # coils energize before a disturbance that must stay below T_m is applied
 NEAR_LIMIT = 0.02
 CHUNK_RUNS = 250
-RUN_COST_S = 2.5e-3  # measured single-core cost of one 2 s run in the batch kernel (benchmarks/monte_carlo.py)
+RUN_COST_S = 1.4e-3  # measured single-core cost of one 2 s run in the batch kernel (benchmarks/monte_carlo.py: ~720 runs/s)
 CLASSES = ("invariant", "wild", "near-limit", "breakaway")
 DEG = 180.0 / math.pi
 
