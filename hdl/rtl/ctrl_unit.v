@@ -27,35 +27,31 @@ module ctrl_unit #(
 );
     wire [4:0]  adc_bits, arx_f, kp_f, ki_f, kd_f;
     wire [15:0] code0;
-    wire [16:0] u_gain, ad;
     wire [5:0]  u_shift;
     wire        poly_odd;
-    wire [89:0] poly_c;
     wire [24:0] poly_f;
     wire [2:0]  arx_na, arx_nb;
     wire [1:0]  arx_nk;
-    wire [71:0] arx_a, arx_b;
-    wire [17:0] y_init, u_init, kp, ki, kd, i_min, i_max;
+    wire [17:0] y_init, u_init, i_min, i_max;
     wire [31:0] integ, d;
 
     fx_regs #(.CHECK(CHECK), .FIXED_FORMATS(FIXED_FORMATS)) u_regs (
         .clk(clk), .rst(rst), .we(we), .addr(addr), .wdata(wdata), .adc_bits(adc_bits), .code0(code0),
-        .u_gain(u_gain), .u_shift(u_shift), .poly_odd(poly_odd), .poly_c(poly_c), .poly_f(poly_f),
-        .arx_na(arx_na), .arx_nb(arx_nb), .arx_nk(arx_nk), .arx_a(arx_a), .arx_b(arx_b), .arx_f(arx_f),
-        .y_init(y_init), .u_init(u_init), .kp(kp), .kp_f(kp_f), .ki(ki), .ki_f(ki_f), .kd(kd),
-        .kd_f(kd_f), .ad(ad), .i_min(i_min), .i_max(i_max), .status(status)
+        .u_shift(u_shift), .poly_odd(poly_odd), .poly_f(poly_f), .arx_na(arx_na), .arx_nb(arx_nb),
+        .arx_nk(arx_nk), .arx_f(arx_f), .y_init(y_init), .u_init(u_init), .kp_f(kp_f), .ki_f(ki_f),
+        .kd_f(kd_f), .i_min(i_min), .i_max(i_max), .status(status)
     );
-    fx_core u_core (
+    // the core takes the coefficient words from the same writes (its block RAM)
+    fx_core #(.FIXED(FIXED_FORMATS)) u_core (
         .clk(clk), .rst(rst), .init(init), .start(start), .hall_code({16'd0, hall_code}),
-        .t_ref({{14{t_ref[17]}}, t_ref}), .adc_bits(adc_bits), .code0(code0), .u_gain(u_gain),
-        .u_shift(u_shift), .poly_odd(poly_odd), .poly_c(poly_c), .poly_f(poly_f), .arx_na(arx_na),
-        .arx_nb(arx_nb), .arx_nk(arx_nk), .arx_a(arx_a), .arx_b(arx_b), .arx_f(arx_f),
-        .y_init(y_init), .u_init(u_init), .kp(kp), .kp_f(kp_f), .ki(ki), .ki_f(ki_f), .kd(kd),
-        .kd_f(kd_f), .ad(ad), .i_min(i_min), .i_max(i_max), .t_s(t_s), .t_hat(t_hat), .i_cmd(i_cmd),
-        .integ(integ), .d(d), .done(done), .busy(busy)
+        .t_ref({{14{t_ref[17]}}, t_ref}), .we(we), .addr(addr), .wdata(wdata), .adc_bits(adc_bits),
+        .code0(code0), .u_shift(u_shift), .poly_odd(poly_odd), .poly_f(poly_f), .arx_na(arx_na),
+        .arx_nb(arx_nb), .arx_nk(arx_nk), .arx_f(arx_f), .y_init(y_init), .u_init(u_init), .kp_f(kp_f),
+        .ki_f(ki_f), .kd_f(kd_f), .t_s(t_s), .t_hat(t_hat), .i_cmd(i_cmd), .integ(integ), .d(d),
+        .done(done), .busy(busy)
     );
 
-    wire unused = &{1'b0, integ, d};
+    wire unused = &{1'b0, integ, d, i_min, i_max};
 endmodule
 
 `default_nettype wire

@@ -1,4 +1,4 @@
-"""Paper A's parameter block on the RTL's ports, golden vectors and random blocks for the tests.
+"""Paper A's parameter block on the RTL's ports and write bus, golden vectors and random blocks for the tests.
 
 Every RTL module of the chain names its parameter ports as the fields of
 `mract.control.fixed_point.PaperAParams`; list fields are packed, element 0 in the low bits.
@@ -35,6 +35,24 @@ def apply(dut, p: fx.PaperAParams) -> None:
         else:
             width = len(port)
             port.value = int(value) & ((1 << width) - 1)
+
+
+def words(p: fx.PaperAParams) -> list[int]:
+    """The block as the i32 words of mract_fx_paper_a_params, in index order (the PARAM indices)."""
+    out = []
+    for v in p.to_dict().values():
+        out += list(v) if isinstance(v, list) else [v]
+    return out
+
+
+async def write_words(dut, p: fx.PaperAParams) -> None:
+    """Write every word of the block through the DUT's we / addr / wdata bus, one per clk."""
+    from cocotb.triggers import RisingEdge
+
+    for k, w in enumerate(words(p)):
+        dut.we.value, dut.addr.value, dut.wdata.value = 1, k, w & 0xFFFFFFFF
+        await RisingEdge(dut.clk)
+    dut.we.value = 0
 
 
 def golden_cases(rejected: bool = False):

@@ -13,9 +13,11 @@ def test_checked_in_report_matches_the_rtl():
     assert rep["sources_sha1"] == synth.sources_sha1(), "RTL changed since the report: run `make syn`"
     assert all(isinstance(rep[k], (int, float)) for k in KEYS)
     d = rep["designs"][synth.TOP]
-    assert rep["luts"] == sum(d["luts_by_size"].values()) and set(d["luts_by_size"]) <= {"LUT1", "LUT2", "LUT3", "LUT4"}
-    # the targets this design meets (the LUT count is reported as it is, see docs/fpga.md)
-    assert rep["latency_cycles_worst"] <= 32 and rep["mult18x18"] <= 4 and rep["bram"] == 0
+    assert rep["luts"] == sum(d["luts_by_size"].values()) + d["lutram_luts"]
+    assert set(d["luts_by_size"]) <= {"LUT1", "LUT2", "LUT3", "LUT4"}
+    # the targets this design meets (the LUT count is reported as it is, see docs/fpga.md); the
+    # core's coefficients sit in one block RAM
+    assert rep["latency_cycles_worst"] <= 32 and rep["mult18x18"] <= 4 and rep["bram"] == 1
     assert rep["fmax_mhz_ice40"] > 0
 
 

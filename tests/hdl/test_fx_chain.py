@@ -1,22 +1,11 @@
 """Paper A's fixed-point chain in Verilog, bit-exact against the integer oracle
 (`mract.control.fixed_point`): every row of vectors/paper-a.txt and >= 10,000 random inputs per
-module (blocks drawn over every field's declared range), under cocotb + Icarus."""
+unit (the core's shared datapath on blocks drawn over every field's declared range, its rounding
+shifter and saturation), under cocotb + Icarus."""
 
 import pytest
 
 from mract.fpga import sim
-
-
-def test_fx_static_bit_exact():
-    sim.run("fx_static", sim.MODULES["fx_static"], "fx_static.tb_fx_static")
-
-
-def test_fx_arx_bit_exact():
-    sim.run("fx_arx", sim.MODULES["fx_arx"], "fx_arx.tb_fx_arx")
-
-
-def test_fx_pid_bit_exact():
-    sim.run("fx_pid", sim.MODULES["fx_pid"], "fx_pid.tb_fx_pid")
 
 
 def test_fx_core_bit_exact_with_latency_at_most_32_clks():
@@ -31,10 +20,6 @@ def test_fx_rshr_matches_oracle_over_every_shift():
 def test_fx_sat_matches_oracle(iw, ow, n):
     sim.run("fx_sat", sim.MODULES["fx_sat"], "fx_sat.tb_fx_sat", parameters={"IW": iw, "OW": ow},
             env={"MRACT_HDL_N": str(n)})
-
-
-def test_fx_clamp_matches_spec_steps_18_to_20():
-    sim.run("fx_clamp", sim.MODULES["fx_clamp"], "fx_clamp.tb_fx_clamp")
 
 
 def test_ctrl_unit_synthesized_formats_bit_exact():

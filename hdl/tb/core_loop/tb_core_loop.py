@@ -24,7 +24,7 @@ from cocotb.task import bridge, resume
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import start
-from fxparams import apply
+from fxparams import apply, write_words
 from mract.control import fixed_point as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd")
@@ -41,6 +41,7 @@ class RtlChain:
 
     async def _init(self):
         apply(self.dut, self.params)
+        await write_words(self.dut, self.params)
         self.dut.init.value = 1
         await RisingEdge(self.dut.clk)
         self.dut.init.value = 0

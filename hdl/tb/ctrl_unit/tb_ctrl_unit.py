@@ -6,19 +6,11 @@ import cocotb
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import n_random, rng, start
-from fxparams import golden_cases, random_block, random_inputs
+from fxparams import golden_cases, random_block, random_inputs, words
 from mract.control import fixed_point as fx
 
 # the synthesized formats (fx_regs defaults)
 FIXED = {"u_shift": 11, "poly_f": [13, 13, 11, 11, 12], "arx_f": 17, "kp_f": 18, "ki_f": 20, "kd_f": 30}
-
-
-def words(p: fx.PaperAParams) -> list[int]:
-    """The block as the i32 words of mract_fx_paper_a_params, in index order."""
-    out = []
-    for v in p.to_dict().values():
-        out += list(v) if isinstance(v, list) else [v]
-    return out
 
 
 async def load(dut, p):

@@ -9,10 +9,11 @@ from cocotb.simtime import get_sim_time
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import CLK_NS, n_random, rng, start
-from fxparams import apply, golden_cases, random_block, random_inputs
+from fxparams import apply, golden_cases, random_block, random_inputs, write_words
 from mract.control import fixed_point as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd", "integ", "d")
+LATENCY = 22   # clks per update besides the na + nb ARX products (fx_core's program)
 
 
 async def pulse(dut, name):
@@ -39,11 +40,12 @@ async def update(dut, code, ref):
 
 @cocotb.test()
 async def golden_vectors(dut):
-    dut.start.value = dut.init.value = 0
+    dut.start.value = dut.init.value = dut.we.value = 0
     await start(dut)
     n, latency = 0, {}
     for name, p, rows in golden_cases():
         apply(dut, p)
+        await write_words(dut, p)
         await pulse(dut, "init")
         for (code, ref), want in rows:
             got, clks = await update(dut, code, ref)
@@ -52,7 +54,7 @@ async def golden_vectors(dut):
             n += 1
     assert n > 3000
     for (na, nb), clks in latency.items():
-        assert clks == {14 + na + nb}, (na, nb, clks)
+        assert clks == {LATENCY + na + nb}, (na, nb, clks)
     out = os.environ.get("MRACT_HDL_LATENCY_JSON")
     if out:
         json.dump({f"na{na}_nb{nb}": min(c) for (na, nb), c in latency.items()}, open(out, "w"))
@@ -61,12 +63,13 @@ async def golden_vectors(dut):
 @cocotb.test()
 async def random_blocks(dut):
     g = rng("fx_core")
-    dut.start.value = dut.init.value = 0
+    dut.start.value = dut.init.value = dut.we.value = 0
     await start(dut)
     total, k = n_random(10000), 0
     while k < total:
         p = random_block(g)
         apply(dut, p)
+        await write_words(dut, p)
         await pulse(dut, "init")
         oracle = fx.PaperAFx(p)
         for _ in range(40):
@@ -74,5 +77,5 @@ async def random_blocks(dut):
             want = oracle.row(code, ref)
             got, clks = await update(dut, code, ref)
             assert got == want, f"block {p.to_dict()} step {k}: in {(code, ref)}: RTL {got}, oracle {want}"
-            assert clks == 14 + p.arx_na + p.arx_nb <= 32
+            assert clks == LATENCY + p.arx_na + p.arx_nb <= 32
             k += 1

@@ -16,6 +16,24 @@ async def rshr_random(dut):
             s = g.randint(-16, 46)
             bits = g.randint(1, 55 - max(0, -s))       # left shifts stay inside s56
             x = g.randint(-(1 << (bits - 1)), (1 << (bits - 1)) - 1)
-        dut.x.value, dut.s.value = x, s
+        dut.x.value, dut.s.value, dut.half.value, dut.negb.value = x, s, 1, 1
         await Timer(1, "ns")
         assert dut.y.value.to_signed() == fx.rshr(x, s), f"rshr({x}, {s}): RTL {dut.y.value.to_signed()}"
+
+
+def _floor_or_no_borrow(x: int, s: int, negb: int) -> int:
+    """half = 0: floor(x 2^-s); half = 1, negb = 0: floor((x + 2^(s-1)) 2^-s) (s > 0)."""
+    return x >> s if not negb else (x + (1 << (s - 1))) >> s
+
+
+@cocotb.test()
+async def rshr_split_modes(dut):
+    """The two other modes fx_core uses: floor (half = negb = 0) and round without the borrow."""
+    g = rng("fx_rshr_modes")
+    for _ in range(n_random(10000)):
+        s, half = g.randint(1, 40), g.randint(0, 1)
+        x = g.randint(-(1 << 54), (1 << 54) - 1)
+        dut.x.value, dut.s.value, dut.half.value, dut.negb.value = x, s, half, 0
+        await Timer(1, "ns")
+        want = _floor_or_no_borrow(x, s, half)
+        assert dut.y.value.to_signed() == want, f"half {half} ({x}, {s}): RTL {dut.y.value.to_signed()}, {want}"

@@ -5,8 +5,9 @@
 * `synth_xilinx -family xc3se -nowidelut` of `ctrl_unit` (parameter registers + core, fraction
   counts fixed at synthesis time: the board build, the top-level figures), of `ctrl_unit` with
   the fraction counts as registers, and of `fx_core` alone (every field an input);
-  LUTs are the LUT1..LUT4 rows summed (yosys's own LC estimate assumes 6-input LUTs; the
-  Spartan-3E has 4-input ones), flip-flops every FD* cell, MULT18X18* and RAMB16* counted;
+  LUTs are the LUT1..LUT4 rows summed plus the LUTs the distributed-RAM cells occupy (yosys's
+  own LC estimate assumes 6-input LUTs; the Spartan-3E has 4-input ones), flip-flops every FD*
+  cell, MULT18X18* and RAMB16* counted;
 * yosys `synth_ice40` + nextpnr-ice40 (iCE40HX8K, CT256) place and route of `ctrl_unit` (without
   the write-time range checks, CHECK = 0: with them it needs 104 % of the HX8K's cells): no open
   place-and-route exists for the Spartan-3E, so the achieved Fmax on the iCE40 (a slower
@@ -74,9 +75,11 @@ def xilinx_stats(top: str, work: Path, params: dict | None = None, tag: str = ""
     _run(["yosys", "-q", "-p", script], work, work / f"{name}_xc3se.log")
     cells = _cells(stat.read_text())
     luts = {k: v for k, v in cells.items() if k in ("LUT1", "LUT2", "LUT3", "LUT4")}
+    lutram = sum(n * cells.get(k, 0) for k, n in LUTRAM_LUTS.items())
     return {
-        "luts": sum(luts.values()),
+        "luts": sum(luts.values()) + lutram,
         "luts_by_size": luts,
+        "lutram_luts": lutram,
         "ffs": sum(v for k, v in cells.items() if k.startswith("FD")),
         "mult18x18": sum(v for k, v in cells.items() if k.startswith("MULT18X18")),
         "bram": sum(v for k, v in cells.items() if k.startswith("RAMB16")),
@@ -101,6 +104,9 @@ def _cells(stat_text: str) -> dict:
         raise RuntimeError("no cell counts in yosys stat output")
     return cells
 
+
+# distributed RAM occupies LUTs too: the LUTs each Spartan-3E LUT-RAM primitive takes (UG331)
+LUTRAM_LUTS = {"RAM16X1S": 1, "RAM16X1D": 2, "RAM32X1S": 2, "RAM64X1S": 4}
 
 ICE40_PARAMS = {"CHECK": 0}   # the write-time range checks do not fit beside the core on the HX8K
 
