@@ -132,7 +132,8 @@ module board_s3e #(
     );
 
     // payload reader: one byte per clk into `word` (little-endian), a step per field
-    localparam [2:0] H_IDLE = 3'd0, H_HEAD = 3'd1, H_ITEM = 3'd2, H_CMD = 3'd3, H_WRITE = 3'd4, H_DO = 3'd5;
+    localparam [2:0] H_IDLE = 3'd0, H_HEAD = 3'd1, H_ITEM = 3'd2, H_CMD = 3'd3, H_WRITE = 3'd4, H_DO = 3'd5,
+                     H_COMMIT = 3'd6;
     reg  [2:0]  h_state;
     reg  [3:0]  j;                             // byte within the field being read
     reg  [3:0]  items, item;
@@ -141,6 +142,7 @@ module board_s3e #(
     reg         we, core_init, committed;
     reg  [7:0]  fault;
     wire signed [7:0] param_status;
+    wire        param_valid;
     reg  [5:0]  waddr;
     reg  [31:0] wdata;
 
@@ -160,15 +162,19 @@ module board_s3e #(
                     end else if (f_type == 8'h04) begin     // COMMAND: u8 code, i32 arg
                         rd_addr <= 6'd0; j <= 4'd0; h_state <= H_CMD;
                     end else if (f_type == 8'h03 && !engaged) begin   // COMMIT: validate, restart the state
-                        if (param_status == 8'sd0) begin
-                            core_init <= 1'b1;
-                            committed <= 1'b1;
-                            if (fault == 8'd4) fault <= 8'd0;
-                        end else begin
-                            committed <= 1'b0;
-                            fault <= 8'd4;
-                        end
+                        h_state <= H_COMMIT;
                     end
+                end
+                H_COMMIT: if (param_valid) begin           // the status of every word written
+                    if (param_status == 8'sd0) begin
+                        core_init <= 1'b1;
+                        committed <= 1'b1;
+                        if (fault == 8'd4) fault <= 8'd0;
+                    end else begin
+                        committed <= 1'b0;
+                        fault <= 8'd4;
+                    end
+                    h_state <= H_IDLE;
                 end
                 H_HEAD: begin                               // bytes 0 (chain), 1 (n)
                     if (j == 4'd0) begin
@@ -228,7 +234,7 @@ module board_s3e #(
     ctrl_unit #(.FIXED_FORMATS(1)) u_ctrl (
         .clk(clk), .rst(rst), .we(we), .addr(waddr), .wdata(wdata), .init(core_init), .start(core_go),
         .hall_code(hall), .t_ref(t_ref), .t_s(t_s), .t_hat(t_hat), .i_cmd(i_cmd), .done(core_done),
-        .busy(core_busy), .status(param_status)
+        .busy(core_busy), .status(param_status), .status_valid(param_valid)
     );
 
     // ---- telemetry every stream_every-th tick

@@ -23,7 +23,8 @@ module ctrl_unit #(
     output wire signed [17:0] i_cmd,
     output wire               done,
     output wire               busy,
-    output wire signed [7:0]  status      // the written block's validation code (0 = valid)
+    output wire signed [7:0]  status,     // the written block's validation code (0 = valid)
+    output wire               status_valid // status is that of every word written so far
 );
     wire [4:0]  adc_bits, arx_f, kp_f, ki_f, kd_f;
     wire [15:0] code0;
@@ -39,7 +40,8 @@ module ctrl_unit #(
         .clk(clk), .rst(rst), .we(we), .addr(addr), .wdata(wdata), .adc_bits(adc_bits), .code0(code0),
         .u_shift(u_shift), .poly_odd(poly_odd), .poly_f(poly_f), .arx_na(arx_na), .arx_nb(arx_nb),
         .arx_nk(arx_nk), .arx_f(arx_f), .y_init(y_init), .u_init(u_init), .kp_f(kp_f), .ki_f(ki_f),
-        .kd_f(kd_f), .i_min(i_min), .i_max(i_max), .status(status)
+        .kd_f(kd_f), .i_min(i_min), .i_max(i_max), .status(status),
+        .status_valid(status_valid)
     );
     // the core takes the coefficient words from the same writes (its block RAM)
     fx_core #(.FIXED(FIXED_FORMATS)) u_core (

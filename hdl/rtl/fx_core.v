@@ -35,8 +35,8 @@
 // Storage: the coefficients (u_gain, poly_c, arx_a, arx_b, kp, ki, kd, ad, i_min, i_max), written
 // by their PARAM index through we/addr/wdata, sit in a block RAM read one clk ahead of their
 // operation; the histories and h in a 16 x 18 distributed RAM (rings: a push moves a pointer),
-// I, I' and D in a 4 x 32 one. `init` only clears counters: history slots not yet written
-// since init read as u_init / y_init, the PID states as 0.
+// I, I' and D in registers. `init` clears the PID states and the history counters: history
+// slots not yet written since init read as u_init / y_init.
 //
 // FIXED = 1: the fraction counts are constants (the ports are ignored), every shift amount is a
 // constant of its operation, all of them >= 0 (no left shifter), and the datapath narrows to
@@ -168,13 +168,10 @@ module fx_core #(
     reg         s_we;
     reg  [3:0]  s_wa;
 
-    // ---- PID states: I (0), I' (1), D (2); valid since init when written
-    reg  signed [31:0] pmem [0:3];
+    // ---- PID states: I (0, the `integ` output), I' (1), D (2, the `d` output); init clears them
+    reg  signed [31:0] integ_n;           // I'
     reg  [1:0]  p_ra;
-    reg  [2:0]  p_ok;
-    wire signed [31:0] p_rd = p_ok[p_ra] ? pmem[p_ra] : 32'sd0;
-    reg         p_we;
-    reg  [1:0]  p_wa;
+    wire signed [31:0] p_rd = p_ra == 2'd2 ? d : (p_ra == 2'd1 ? integ_n : integ);
 
     // ---- registers of the update
     reg  [16:0]        u;
@@ -301,25 +298,18 @@ module fx_core #(
     always @* begin
         s_we = 1'b0;
         s_wa = 4'd12;
-        p_we = 1'b0;
-        p_wa = 2'd0;
         p_ra = 2'd0;
         case (pc)
             LDH, H3, H2, H1, H0: s_we = 1'b1;
             TS:   begin s_we = 1'b1; s_wa = {1'b0, pu - 3'd1}; end
             ARXO: begin s_we = arx_na != 3'd0; s_wa = {2'b10, py - 2'd1}; end
-            DKD:  begin p_we = 1'b1; p_wa = 2'd2; end
-            IS:   begin p_we = 1'b1; p_wa = 2'd1; end
             UD, DLO, DHI: p_ra = 2'd2;
-            CL1, CL2: p_ra = {1'b0, tk};
-            CL3:  begin p_we = 1'b1; p_ra = {1'b0, tk}; end
+            CL1, CL2, CL3: p_ra = {1'b0, tk};
             default: ;
         endcase
     end
-    wire signed [31:0] p_wd = y32;
     always @(posedge clk) begin
         if (s_we) smem[s_wa] <= pc == TS ? ts_v : y18;
-        if (p_we) pmem[p_wa] <= p_wd;
     end
 
     assign busy = pc != IDLE;
@@ -333,9 +323,9 @@ module fx_core #(
             py      <= 2'd0;
             nu      <= 3'd0;
             ny      <= 3'd0;
-            p_ok    <= 3'd0;
             started <= 1'b0;
             integ   <= 32'sd0;
+            integ_n <= 32'sd0;
             d       <= 32'sd0;
             if (rst) begin
                 t_s   <= 18'sd0;
@@ -343,7 +333,6 @@ module fx_core #(
                 i_cmd <= 18'sd0;
             end
         end else begin
-            if (p_we) p_ok[p_wa] <= 1'b1;
             case (pc)
                 IDLE: if (start) begin
                     xs18 <= x[17:0];
@@ -353,7 +342,8 @@ module fx_core #(
                 U:    u <= u_big ? 17'd65536 : y[16:0];
                 DLO:  begin acc <= y; lo_nz <= |prod[15:0]; end
                 OB, OA, DHI, DR, UD, PP: acc <= y;
-                II, IS: acc <= {{(W-32){y32[31]}}, y32};
+                II: acc <= {{(W-32){y32[31]}}, y32};
+                IS: begin acc <= {{(W-32){y32[31]}}, y32}; integ_n <= y32; end
                 TS: begin
                     t_s <= ts_v;
                     pu  <= pu - 3'd1;

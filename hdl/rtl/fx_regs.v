@@ -6,8 +6,9 @@
 // 29 kp, 30 kp_f, 31 ki, 32 ki_f, 33 kd, 34 kd_f, 35 ad, 36 i_min, 37 i_max. Each register keeps
 // the low bits its field needs. Each write is range-checked on its full 32-bit value (fx_check) and
 // `status` is validate_paper_a's code for the block as written (0, or the first bad field's
-// negative code, in the same order; docs/fixed-point.md): COMMIT uses it. After reset every field
-// counts as out of range (E_RANGE) until it is written.
+// negative code, in the same order; docs/fixed-point.md), valid with `status_valid` (a scanner
+// walks the per-field flags, 39 clks after the last write): COMMIT uses it. After reset every
+// field counts as out of range (E_RANGE) until it is written.
 //
 // FIXED_FORMATS = 1 fixes the fraction counts (u_shift, poly_f, arx_f, kp_f, ki_f, kd_f) at
 // synthesis time, as docs/fixed-point.md allows an FPGA build to: every rounding shift of the core
@@ -47,7 +48,8 @@ module fx_regs #(
     output wire [4:0]  kd_f,
     output reg  [17:0] i_min,
     output reg  [17:0] i_max,
-    output reg  signed [7:0] status
+    output reg  signed [7:0] status,
+    output reg         status_valid
 );
     reg [4:0]  f [0:4];
 
@@ -65,7 +67,6 @@ module fx_regs #(
     // the write-time range check, and one flag per field
     localparam [1:0] OK = 2'd0, RANGE = 2'd1, FORMAT = 2'd2;
     localparam signed [7:0] E_RANGE = -8'sd2, E_ORDER = -8'sd3, E_LIMITS = -8'sd4, E_FORMAT = -8'sd5;
-    reg  [1:0] bad [0:37];
     wire [1:0] chk;
     generate
         if (CHECK != 0) begin : checked
@@ -92,13 +93,31 @@ module fx_regs #(
         endcase
     end
     wire [1:0] flag = (chk == OK && fixed && fmt_mismatch) ? FORMAT : chk;
-    integer m;
+
+    // The flags live in a 64 x 2 distributed RAM at the field's place in validate_paper_a's
+    // order (pos: c_j and f_j interleaved, a_j and b_j interleaved), and a scanner walks them
+    // in that order: `status` is the code of the first bad field, or E_LIMITS, or 0, and
+    // `status_valid` rises when a whole walk (39 clks) has passed since the last write. After
+    // reset a first walk of 64 clks marks every field E_RANGE (not written yet); writes wait
+    // for status_valid.
+    function [5:0] pos;
+        input [5:0] k;
+        if (k >= 6'd5 && k <= 6'd9)        pos = {k[4:0], 1'b0} - 6'd5;     // c_j -> 5 + 2j
+        else if (k >= 6'd10 && k <= 6'd14) pos = {k[4:0], 1'b0} - 6'd14;    // f_j -> 6 + 2j
+        else if (k >= 6'd18 && k <= 6'd21) pos = {k[4:0], 1'b0} - 6'd18;    // a_j -> 18 + 2j
+        else if (k >= 6'd22 && k <= 6'd25) pos = {k[4:0], 1'b0} - 6'd25;    // b_j -> 19 + 2j
+        else                               pos = k;
+    endfunction
+
+    reg  [1:0] flags [0:63];
+    reg  [5:0] q;                         // the scanner's place
+    reg        sweep, found;
+    reg  signed [7:0] code;
+    wire       w_flag = we && addr < 6'd38;
+    wire [5:0] f_addr = w_flag ? pos(addr) : q;
+    wire [1:0] f_rd   = flags[f_addr];
     always @(posedge clk) begin
-        if (rst) begin
-            for (m = 0; m < 38; m = m + 1) bad[m] <= RANGE;
-        end else if (we && addr < 6'd38) begin
-            bad[addr] <= flag;
-        end
+        if (w_flag || sweep) flags[f_addr] <= w_flag ? flag : RANGE;
     end
 
     function signed [7:0] code_of;
@@ -106,45 +125,34 @@ module fx_regs #(
         code_of = fl == RANGE ? E_RANGE : (fl == FORMAT ? E_FORMAT : E_ORDER);
     endfunction
     wire [16:0] top_code = ({12'd0, 5'd1} << adc_bits) - 1'b1;    // 2^adc_bits - 1 (adc_bits <= 16 once valid)
+    wire        bad_here = f_rd != OK || (q == 6'd1 && {1'b0, code0} > top_code);
 
-    always @* begin
-        if (bad[0] != OK) status = code_of(bad[0]);
-        else if (bad[1] != OK || {1'b0, code0} > top_code) status = E_RANGE;             // code0
-        else if (bad[2] != OK) status = code_of(bad[2]);
-        else if (bad[3] != OK) status = code_of(bad[3]);
-        else if (bad[4] != OK) status = code_of(bad[4]);
-        else if (bad[5] != OK) status = code_of(bad[5]);
-        else if (bad[10] != OK) status = code_of(bad[10]);
-        else if (bad[6] != OK) status = code_of(bad[6]);
-        else if (bad[11] != OK) status = code_of(bad[11]);
-        else if (bad[7] != OK) status = code_of(bad[7]);
-        else if (bad[12] != OK) status = code_of(bad[12]);
-        else if (bad[8] != OK) status = code_of(bad[8]);
-        else if (bad[13] != OK) status = code_of(bad[13]);
-        else if (bad[9] != OK) status = code_of(bad[9]);
-        else if (bad[14] != OK) status = code_of(bad[14]);
-        else if (bad[15] != OK || bad[16] != OK || bad[17] != OK) status = E_ORDER;   // arx orders
-        else if (bad[18] != OK) status = code_of(bad[18]);
-        else if (bad[22] != OK) status = code_of(bad[22]);
-        else if (bad[19] != OK) status = code_of(bad[19]);
-        else if (bad[23] != OK) status = code_of(bad[23]);
-        else if (bad[20] != OK) status = code_of(bad[20]);
-        else if (bad[24] != OK) status = code_of(bad[24]);
-        else if (bad[21] != OK) status = code_of(bad[21]);
-        else if (bad[25] != OK) status = code_of(bad[25]);
-        else if (bad[26] != OK) status = code_of(bad[26]);
-        else if (bad[27] != OK) status = code_of(bad[27]);
-        else if (bad[28] != OK) status = code_of(bad[28]);
-        else if (bad[29] != OK) status = code_of(bad[29]);
-        else if (bad[30] != OK) status = code_of(bad[30]);
-        else if (bad[31] != OK) status = code_of(bad[31]);
-        else if (bad[32] != OK) status = code_of(bad[32]);
-        else if (bad[33] != OK) status = code_of(bad[33]);
-        else if (bad[34] != OK) status = code_of(bad[34]);
-        else if (bad[35] != OK) status = code_of(bad[35]);
-        else if (bad[36] != OK || bad[37] != OK) status = E_RANGE;            // i_limits
-        else if ($signed(i_min) >= $signed(i_max)) status = E_LIMITS;
-        else status = 8'sd0;
+    always @(posedge clk) begin
+        if (rst) begin
+            q            <= 6'd0;
+            sweep        <= 1'b1;
+            found        <= 1'b0;
+            status_valid <= 1'b0;
+            status       <= E_RANGE;
+        end else if (sweep) begin
+            q <= q + 6'd1;
+            if (q == 6'd63) sweep <= 1'b0;
+        end else if (w_flag) begin
+            q            <= 6'd0;
+            found        <= 1'b0;
+            status_valid <= 1'b0;
+        end else if (q != 6'd38) begin
+            q <= q + 6'd1;
+            if (!found && bad_here) begin
+                found <= 1'b1;
+                code  <= code_of(f_rd == OK ? RANGE : f_rd);
+            end
+        end else begin                    // the walk is complete: publish and walk again
+            status       <= found ? code : ($signed(i_min) >= $signed(i_max) ? E_LIMITS : 8'sd0);
+            status_valid <= 1'b1;
+            q            <= 6'd0;
+            found        <= 1'b0;
+        end
     end
 
     always @(posedge clk) begin

@@ -13,7 +13,17 @@ from mract.control import fixed_point as fx
 FIXED = {"u_shift": 11, "poly_f": [13, 13, 11, 11, 12], "arx_f": 17, "kp_f": 18, "ki_f": 20, "kd_f": 30}
 
 
+async def settle(dut):
+    """Wait until `status` covers every word written (fx_regs' scanner: 39 clks, 103 after reset)."""
+    for _ in range(200):
+        await RisingEdge(dut.clk)
+        if int(dut.status_valid.value):
+            return
+    raise AssertionError("status_valid never rose")
+
+
 async def load(dut, p):
+    await settle(dut)                    # after reset the flags are cleared first
     for k, w in enumerate(words(p)):
         dut.we.value, dut.addr.value, dut.wdata.value = 1, k, w & 0xFFFFFFFF
         await RisingEdge(dut.clk)
@@ -64,10 +74,11 @@ async def validation_codes_of_every_vector_block(dut):
     fixed = int(dut.FIXED_FORMATS.value) != 0
     dut.we.value = dut.start.value = dut.init.value = 0
     await start(dut)
+    await settle(dut)
     assert dut.status.value.to_signed() == fx.E_RANGE          # nothing written since reset
     for name, p, code in golden_cases(rejected=True):
         await load(dut, p)
-        await RisingEdge(dut.clk)
+        await settle(dut)
         want = code
         if fixed and code == fx.OK and not fits_fixed(p):
             want = fx.E_FORMAT
@@ -86,7 +97,7 @@ async def validation_codes_of_every_vector_block(dut):
         if fixed and want == fx.OK and not fits_fixed(q):
             want = fx.E_FORMAT
         await load(dut, q)
-        await RisingEdge(dut.clk)
+        await settle(dut)
         assert dut.status.value.to_signed() == want, f"word {i} = {w[i]}: RTL {dut.status.value.to_signed()}, oracle {want}"
 
 
