@@ -25,7 +25,7 @@ async def random_conversions(dut):
     await start(dut)
     # the full-scale ends, mid scale, then random inputs over and beyond the +-1.25 V span
     cases = [(0.4, 2.9), (2.9, 0.4), (1.65, 1.65), (0.0, 3.3)]
-    cases += [(r.uniform(0.2, 3.1), r.uniform(0.2, 3.1)) for _ in range(n_random(200))]
+    cases += [(r.uniform(0.2, 3.1), r.uniform(0.2, 3.1)) for _ in range(n_random(10000))]
     for va, vb in cases:
         volts[:] = [va, vb]
         got = await convert(dut)

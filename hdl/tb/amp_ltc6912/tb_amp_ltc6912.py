@@ -15,7 +15,7 @@ async def programs_every_gain_pair(dut):
     amp = Ltc6912(dut.amp_cs, dut.spi_sck, dut.spi_mosi, dut.amp_shdn)
     await start(dut)
     pairs = [(a, b) for a in AMP_GAINS for b in AMP_GAINS]
-    pairs += [(r.choice(list(AMP_GAINS)), r.choice(list(AMP_GAINS))) for _ in range(n_random(50))]
+    pairs += [(r.choice(list(AMP_GAINS)), r.choice(list(AMP_GAINS))) for _ in range(n_random(10000))]
     for a, b in pairs:
         dut.gain_a.value, dut.gain_b.value = a, b
         dut.start.value = 1

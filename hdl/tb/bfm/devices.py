@@ -10,6 +10,7 @@ samples in the wrong window reads 'x'.
 from __future__ import annotations
 
 import cocotb
+from cocotb import simulator
 from cocotb.simtime import get_sim_time
 from cocotb.triggers import FallingEdge, RisingEdge, Timer
 from cocotb.types import Logic
@@ -22,6 +23,9 @@ V_REF = 1.65      # UG230 eq. 10-1: D = GAIN (V_IN - 1.65 V) / 1.25 V * 8192
 V_SPAN = 1.25
 
 
+_NO_DELAY = 3      # GPI set action: write now (from a bare simulator callback)
+
+
 def now_ns() -> float:
     return float(get_sim_time("ns"))
 
@@ -31,17 +35,27 @@ def _v(sig) -> str:
 
 
 class Recorder:
-    """(t_ns, value) transitions of one pin, starting with its value when recording began."""
+    """(t_ns, value) transitions of one pin, starting with its value when recording began.
+
+    A bare simulator value-change callback (re-armed on every change) instead of a coroutine: the
+    scheduler's round trip per edge is what makes 10,000-transfer runs slow, and recording
+    needs no scheduling.
+    """
 
     def __init__(self, sig):
         self.sig = sig
+        self._h = sig._handle
+        self._ns_per_step = 10.0 ** (simulator.get_precision() + 9)
         self.wave = [(now_ns(), _v(sig))]
-        cocotb.start_soon(self._run())
+        self._arm()
 
-    async def _run(self):
-        while True:
-            await self.sig.value_change
-            self.wave.append((now_ns(), _v(self.sig)))
+    def _arm(self):
+        simulator.register_value_change_callback(self._h, self._changed, simulator.VALUE_CHANGE)
+
+    def _changed(self):
+        hi, lo = simulator.get_sim_time()
+        self.wave.append((((hi << 32) | lo) * self._ns_per_step, self._h.get_signal_val_binstr().lower()))
+        self._arm()
 
 
 def adc_code(v_in: float, gain: int) -> int:
@@ -164,8 +178,10 @@ class Ltc1407a:
         self._t_conv = None
         self._sck_rises_since_conv = 10 ** 9
         sdo.value = Logic("z")
+        self._sck_h, self._sdo_h = sck._handle, sdo._handle
+        self._ns_per_step = 10.0 ** (simulator.get_precision() + 9)
         cocotb.start_soon(self._conv_watch(conv))
-        cocotb.start_soon(self._sck_watch(sck))
+        self._arm_sck()
 
     def _gain(self, ch):
         return self.amp.gain(ch) if self.amp is not None else self.fixed_gain
@@ -187,23 +203,31 @@ class Ltc1407a:
             self._t_conv = t
             self._sck_rises_since_conv = 0
 
-    async def _sck_watch(self, sck):
-        while True:
-            await sck.value_change
-            if _v(sck) == "1":
-                self._sck_rises_since_conv += 1
-                continue
-            if self._t_conv is None:
-                continue
-            slot = self._slots[self._n_fall] if self._n_fall < len(self._slots) else None
-            self._n_fall += 1
-            cocotb.start_soon(self._drive(slot))
+    # SCK and SDO by bare simulator callbacks (no coroutine per edge: 10,000-conversion runs)
+    def _arm_sck(self):
+        simulator.register_value_change_callback(self._sck_h, self._sck_changed, simulator.VALUE_CHANGE)
 
-    async def _drive(self, slot):
-        await Timer(self.spec.sdo_hold, "ns")
-        self.sdo.value = Logic("x")
-        await Timer(self.spec.sdo_valid - self.spec.sdo_hold, "ns")
-        self.sdo.value = Logic("z") if slot is None else Logic(str(slot))
+    def _sck_changed(self):
+        self._arm_sck()
+        if self._sck_h.get_signal_val_binstr() == "1":
+            self._sck_rises_since_conv += 1
+            return
+        if self._t_conv is None:
+            return
+        slot = self._slots[self._n_fall] if self._n_fall < len(self._slots) else None
+        self._n_fall += 1
+        simulator.register_timed_callback(self._steps(self.spec.sdo_hold), self._drive_x, slot)
+
+    def _drive_x(self, slot):
+        self._sdo_h.set_signal_val_binstr(_NO_DELAY, "x")
+        simulator.register_timed_callback(self._steps(self.spec.sdo_valid - self.spec.sdo_hold), self._drive_bit,
+                                          slot)
+
+    def _drive_bit(self, slot):
+        self._sdo_h.set_signal_val_binstr(_NO_DELAY, "z" if slot is None else str(slot))
+
+    def _steps(self, ns: float) -> int:
+        return round(ns / self._ns_per_step)
 
     def finish(self):
         """Check the last conversion's timing (call at the end of a test)."""

@@ -15,7 +15,7 @@ async def writes_every_code(dut):
     dac = Ltc2624(dut.dac_cs, dut.spi_sck, dut.spi_mosi, dut.dac_clr)
     await start(dut)
     cases = [(0, 0), (0, 4095), (1, 2048), (2, 1), (3, 4094), (15, 0xA5A)]
-    cases += [(r.choice([0, 1, 2, 3, 15]), r.randrange(4096)) for _ in range(n_random(200))]
+    cases += [(r.choice([0, 1, 2, 3, 15]), r.randrange(4096)) for _ in range(n_random(10000))]
     for addr, code in cases:
         dut.address.value, dut.code.value = addr, code
         dut.start.value = 1

@@ -25,12 +25,13 @@ async def receives_every_byte(dut):
     got = []
     cocotb.start_soon(collect(dut, got))
     n = int(os.environ.get("MRACT_UART_BYTES", "320"))
-    data = list(range(256))[: max(n - 64, 8)]
+    r = rng("uart_rx")       # every byte value, then random ones; a tenth each at -2 % / +2 % baud
+    m = max(n - 2 * (n // 10), 8)
+    data = (list(range(256)) + [r.randrange(256) for _ in range(max(m - 256, 0))])[:m]
     await term.send(bytes(data))
-    r = rng("uart_rx")
-    fast = [r.randrange(256) for _ in range(min(32, n // 8))]
+    fast = [r.randrange(256) for _ in range(n // 10)]
     await term.send(bytes(fast), bit_ns=bit * 0.98)
-    slow = [r.randrange(256) for _ in range(min(32, n // 8))]
+    slow = [r.randrange(256) for _ in range(n // 10)]
     await term.send(bytes(slow), bit_ns=bit * 1.02)
     await term.send(b"\x55", stop_bit=0)
     await Timer(3 * bit, "ns")

@@ -15,8 +15,9 @@ async def sends_every_byte(dut):
     dut.start.value = 0
     term = UartTerminal(None, dut.txd, bit_ns=cpb * CLK_NS)
     await start(dut)
-    n = int(os.environ.get("MRACT_UART_BYTES", "320"))
-    data = (list(range(256)) + [rng("uart_tx").randrange(256) for _ in range(64)])[:n]
+    n = int(os.environ.get("MRACT_UART_BYTES", "320"))   # every byte value, then random ones
+    r = rng("uart_tx")
+    data = (list(range(256)) + [r.randrange(256) for _ in range(max(n - 256, 0))])[:n]
     for b in data:                      # back to back: the next start one clk after busy falls
         await RisingEdge(dut.clk)
         dut.data.value = b
