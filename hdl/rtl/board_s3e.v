@@ -146,43 +146,64 @@ module board_s3e #(
     reg  [5:0]  waddr;
     reg  [31:0] wdata;
 
+    // replies: ACK per PARAM / COMMIT / COMMAND (status: 0 ok, 1 chain, 2 index, 3 state,
+    // 4 command, 16 + k validation error k), STATS for PING and COMMAND 6 and once after reset
+    reg         ack_go, stats_go, chk, bad_idx;
+    reg  [7:0]  ack_st;
+    reg  [15:0] seq_l;
+
     always @(posedge clk) begin
         we <= 1'b0;
         core_init <= 1'b0;
+        ack_go <= 1'b0;
+        stats_go <= 1'b0;
         if (rst) begin
             h_state <= H_IDLE; rd_addr <= 6'd0; j <= 4'd0; items <= 4'd0; item <= 4'd0; ftype_l <= 8'd0;
-            word <= 48'd0; waddr <= 6'd0; wdata <= 32'd0;
+            word <= 48'd0; waddr <= 6'd0; wdata <= 32'd0; seq_l <= 16'd0; ack_st <= 8'd0; chk <= 1'b1;
+            bad_idx <= 1'b0;
             engaged <= 1'b0; stream_every <= 16'd0; t_ref <= 18'sd0; committed <= 1'b0; fault <= 8'd0;
+            stats_go <= 1'b1;                       // the boot announcement (sent once rst is low)
         end else begin
             case (h_state)
                 H_IDLE: if (f_ok) begin
                     ftype_l <= f_type;
-                    if (f_type == 8'h02) begin              // PARAM: u8 chain, u8 n, n x (u16, i32)
-                        rd_addr <= 6'd0; j <= 4'd0; h_state <= H_HEAD;
-                    end else if (f_type == 8'h04) begin     // COMMAND: u8 code, i32 arg
-                        rd_addr <= 6'd0; j <= 4'd0; h_state <= H_CMD;
-                    end else if (f_type == 8'h03 && !engaged) begin   // COMMIT: validate, restart the state
-                        h_state <= H_COMMIT;
-                    end
+                    seq_l   <= f_seq;
+                    rd_addr <= 6'd0; j <= 4'd0;
+                    case (f_type)
+                        8'h01: stats_go <= 1'b1;                            // PING
+                        8'h02: h_state <= H_HEAD;   // PARAM: u8 chain, u8 n, n x (u16, i32)
+                        8'h03: h_state <= H_COMMIT; // COMMIT: u8 chain
+                        8'h04: h_state <= H_CMD;    // COMMAND: u8 code, i32 arg
+                        default: ;
+                    endcase
                 end
                 H_COMMIT: if (param_valid) begin           // the status of every word written
-                    if (param_status == 8'sd0) begin
+                    h_state <= H_IDLE;
+                    ack_go  <= 1'b1;
+                    if (rd_data != 8'd0) ack_st <= 8'd1;
+                    else if (engaged) ack_st <= 8'd3;
+                    else if (param_status == 8'sd0) begin
                         core_init <= 1'b1;
                         committed <= 1'b1;
                         if (fault == 8'd4) fault <= 8'd0;
+                        ack_st <= 8'd0;
                     end else begin
                         committed <= 1'b0;
                         fault <= 8'd4;
+                        ack_st <= 8'd16 - param_status;     // 16 + k for error -k
                     end
-                    h_state <= H_IDLE;
                 end
                 H_HEAD: begin                               // bytes 0 (chain), 1 (n)
                     if (j == 4'd0) begin
-                        if (rd_data != 8'd0 || engaged) h_state <= H_IDLE;    // chain 0 only, disengaged only
-                        else committed <= 1'b0;                 // the block changes: COMMIT again
+                        if (rd_data != 8'd0 || engaged) begin
+                            ack_st <= rd_data != 8'd0 ? 8'd1 : 8'd3; ack_go <= 1'b1; h_state <= H_IDLE;
+                        end
                         rd_addr <= 6'd1; j <= 4'd1;
+                    end else if (f_len != {rd_data[6:0], 1'b0} + {rd_data[5:0], 2'b0} + 8'd2) begin
+                        ack_st <= 8'd2; ack_go <= 1'b1; h_state <= H_IDLE;   // LEN != 2 + 6 n
                     end else begin
                         items <= rd_data[3:0]; item <= 4'd0; j <= 4'd0; rd_addr <= 6'd2; h_state <= H_ITEM;
+                        chk <= 1'b1; bad_idx <= 1'b0;       // a pass checking every index first
                     end
                 end
                 H_ITEM: begin                               // 6 bytes per item
@@ -193,11 +214,19 @@ module board_s3e #(
                     end else j <= j + 1'b1;
                 end
                 H_WRITE: begin
-                    if (word[15:6] == 10'd0) begin          // indices 0..63 (fx_regs ignores > 37)
+                    if (chk) begin
+                        if (word[15:0] > 16'd37) bad_idx <= 1'b1;
+                    end else begin
                         we <= 1'b1; waddr <= word[5:0]; wdata <= word[47:16];
                     end
                     item <= item + 1'b1;
-                    h_state <= (item + 1'b1 == items) ? H_IDLE : H_ITEM;
+                    if (item + 1'b1 != items) h_state <= H_ITEM;
+                    else if (chk && !(bad_idx || word[15:0] > 16'd37)) begin
+                        chk <= 1'b0; item <= 4'd0; rd_addr <= 6'd2; h_state <= H_ITEM;   // now write
+                        committed <= 1'b0;                  // the block changes: COMMIT again
+                    end else begin
+                        ack_st <= chk ? 8'd2 : 8'd0; ack_go <= 1'b1; h_state <= H_IDLE;  // whole or nothing
+                    end
                 end
                 H_CMD: begin                                // 5 bytes: code, arg (i32 LE)
                     word <= {rd_data, word[47:8]};
@@ -207,13 +236,16 @@ module board_s3e #(
                     end else j <= j + 1'b1;
                 end
                 H_DO: begin                                 // word[47:8] = {arg, code}
+                    ack_go <= word[15:8] != 8'd6;
+                    ack_st <= 8'd0;
                     case (word[15:8])
-                        8'd1: engaged <= committed && fault == 8'd0;
+                        8'd1: if (committed && fault == 8'd0) engaged <= 1'b1; else ack_st <= 8'd3;
                         8'd2: engaged <= 1'b0;
                         8'd4: fault <= 8'd0;
                         8'd5: t_ref <= sat18(word[47:16]);
+                        8'd6: stats_go <= 1'b1;
                         8'd7: stream_every <= word[47] ? 16'd0 : (|word[47:32] ? 16'hFFFF : word[31:16]);
-                        default: ;
+                        default: ack_st <= 8'd4;
                     endcase
                     h_state <= H_IDLE;
                 end
@@ -250,15 +282,19 @@ module board_s3e #(
             end else stream_count <= stream_count + 1'b1;
         end
     end
-    telemetry_tx #(.CLKS_PER_BIT(CLKS_PER_BIT)) u_tel (
-        .clk(clk), .rst(rst), .send(tel_go), .tick(n_tick), .state(fault != 8'd0 ? 8'd3 : {7'd0, engaged}), .fault(fault),
+    wire [7:0] dev_state = fault != 8'd0 ? 8'd3 : {7'd0, engaged};
+    reply_tx #(.CLKS_PER_BIT(CLKS_PER_BIT)) u_tel (
+        .clk(clk), .rst(rst), .ack(ack_go), .ack_seq(seq_l), .ack_type(ftype_l), .ack_status(ack_st),
+        .stats(stats_go && !rst),
+        .stats_fields({dev_state, committed ? 8'd0 : 8'd255, last_seq, n_rep, n_mal, n_trunc, n_crc, n_ok}),
+        .send(tel_go), .tick(n_tick), .state(dev_state), .fault(fault),
         .duty0({4'd0, dac_code} - 16'd2048), .duty1(16'd0), .adc({48'd0, hall}),
         .out0({{14{t_hat[17]}}, t_hat}), .busy(tel_busy), .txd(RS232_DCE_TXD)
     );
 
     assign LED = {engaged, n_tick[8], rx_err, n_ok[2:0], |n_crc, |(n_mal | n_trunc | n_rep)};
 
-    wire unused = &{1'b0, ch1, adc_busy, dac_busy, core_busy, t_s, f_seq, f_len, last_seq, ftype_l, n_ok[31:3]};
+    wire unused = &{1'b0, ch1, adc_busy, dac_busy, core_busy, t_s, n_ok[31:3]};
 endmodule
 
 `default_nettype wire

@@ -22,8 +22,8 @@ def test_uart_rx_receives_with_2_percent_baud_error_and_flags_framing(cpb):
             env={"MRACT_UART_BYTES": "10000" if cpb < 100 else "24"})
 
 
-def test_telemetry_frames_decode_with_the_python_codec():
-    sim.run("telemetry_tx", sim.MODULES["telemetry_tx"], "telemetry_tx.tb_telemetry_tx",
+def test_telemetry_ack_and_stats_frames_decode_with_the_python_codec():
+    sim.run("reply_tx", sim.MODULES["reply_tx"], "reply_tx.tb_reply_tx",
             parameters={"CLKS_PER_BIT": 16})
 
 

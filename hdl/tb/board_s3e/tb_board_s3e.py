@@ -1,9 +1,15 @@
 """board_s3e with the kit's chips and a host on the UART: parameters and commands as bench-protocol
-frames (first a block COMMIT must reject, then the valid one), then closed-loop ticks. Checks: a
-rejected block raises fault 4 and cannot be engaged; every SPI transfer meets the LTC6912-1 / LTC1407A-1 /
+frames, lock-step on the device's replies (first a block COMMIT must reject, then the valid one),
+then closed-loop ticks. Checks: the boot STATS; every PARAM / COMMIT / COMMAND is ACKed with the
+protocol's status (an index past the block, another chain, a refused engage, a command this
+device lacks, writes while engaged); a bad-CRC, a truncated, a replayed and an unknown-type frame
+are not acted on and STATS (PING, COMMAND 6) counts each; a rejected block raises fault 4 and
+cannot be engaged; every SPI transfer meets the LTC6912-1 / LTC1407A-1 /
 LTC2624 timing; each tick's Hall code is the ADC's sample in offset binary; the core's outputs
 equal the integer oracle's from COMMIT on; the DAC gets the mapped command once engaged; the
 TELEMETRY frames decode with the Python codec and carry the tick's values."""
+
+import struct
 
 import cocotb
 from cocotb.clock import Clock
@@ -22,6 +28,45 @@ def block_words(p):
     for v in p.to_dict().values():
         out += list(v) if isinstance(v, list) else [v]
     return out
+
+
+class Host:
+    """The host side of the bench protocol, lock-step: each frame waits for the device's reply."""
+
+    def __init__(self, term, bit_ns):
+        self.term, self.bit_ns = term, bit_ns
+        self.seq = 0
+        self.dec = F.Decoder()
+        self.frames = []           # every device frame, in order
+        self._seen = 0
+
+    def poll(self):
+        data = bytes(self.term.received[self._seen:])
+        self._seen += len(data)
+        self.frames += self.dec.feed(data)
+
+    async def reply(self, want_type, timeout_bits=2000):
+        """The next device frame of want_type (TELEMETRY frames in between are kept, skipped)."""
+        start = len([f for f in self.frames if f.type == want_type])
+        for _ in range(timeout_bits // 20):
+            self.poll()
+            got = [f for f in self.frames if f.type == want_type]
+            if len(got) > start:
+                return got[start]
+            await Timer(int(20 * self.bit_ns), "ns")
+        raise AssertionError(f"no {F.TYPE_NAMES.get(want_type, want_type)} from the device")
+
+    async def send(self, ftype, payload=b"", reply=F.ACK):
+        self.seq += 1
+        await self.term.send(F.encode(ftype, self.seq, payload))
+        if reply is None:
+            return None
+        f = await self.reply(reply)
+        if reply == F.ACK:
+            seq, typ, status = F.parse_ack(f.payload)
+            assert (seq, typ) == (self.seq, ftype), (seq, typ, self.seq, ftype)
+            return status
+        return F.parse_stats(f.payload)
 
 
 async def core_monitor(dut, log):
@@ -59,39 +104,56 @@ async def closed_loop_with_frames(dut):
     amp = Ltc6912(dut.AMP_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.AMP_SHDN)
     adc = Ltc1407a(dut.AD_CONV, dut.SPI_SCK, dut.SPI_MISO, amp, lambda: tuple(volts))
     dac = Ltc2624(dut.DAC_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.DAC_CLR)
-    host = UartTerminal(dut.RS232_DCE_RXD, dut.RS232_DCE_TXD, bit_ns=cpb * CLK_NS)
+    term = UartTerminal(dut.RS232_DCE_RXD, dut.RS232_DCE_TXD, bit_ns=cpb * CLK_NS)
+    host = Host(term, cpb * CLK_NS)
     log, commits = [], []
     cocotb.start_soon(core_monitor(dut, log))
     cocotb.start_soon(commit_monitor(dut, log, commits))
     await ClockCycles(dut.CLK_50MHZ, 8)
     dut.BTN_SOUTH.value = 0
     assert int(dut.SPI_SS_B.value) == 1 and int(dut.SF_CE0.value) == 1 and int(dut.FPGA_INIT_B.value) == 1
+    boot = F.parse_stats((await host.reply(F.STATS)).payload)        # the boot announcement
+    assert boot == {"ok": 0, "crc": 0, "truncated": 0, "malformed": 0, "replayed": 0, "last_accepted": 0,
+                    "chain": None, "state": 0}, boot
 
     # a dasa-hall block at the synthesized formats, re-pointed to the board's 14-bit offset-binary ADC
     name, p, _ = next(c for c in golden_cases() if c[0] == "closed-loop-square")
     p.adc_bits, p.code0 = 14, 8192 - 700
     words = block_words(p)
-    seq = 0
     bad = list(words)
     bad[29] = -1                                       # kp < 0: validate_paper_a's E_RANGE
     for k in range(0, len(words), 10):
-        seq += 1
         items = [(i, w) for i, w in enumerate(bad) if k <= i < k + 10]
-        await host.send(F.encode(F.PARAM, seq, F.param_payload(0, items)))
-    for ftype, payload in ((F.COMMIT, bytes([0])), (F.COMMAND, F.command_payload(F.CMD_ENGAGE))):
-        seq += 1
-        await host.send(F.encode(ftype, seq, payload))
-    await Timer(2 * cpb * CLK_NS * 10, "ns")
+        assert await host.send(F.PARAM, F.param_payload(0, items)) == 0
+    assert await host.send(F.PARAM, F.param_payload(0, [(3, 11), (38, 5)])) == 2    # index past the block
+    assert await host.send(F.PARAM, F.param_payload(1, [(0, 1)])) == 1              # another chain
+    assert await host.send(F.COMMIT, bytes([0])) == 16 - fx.E_RANGE                # 16 + k for error -k
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 3        # refused: not committed
     assert dut.param_status.value.to_signed() == fx.E_RANGE
     assert int(dut.fault.value) == 4 and int(dut.engaged.value) == 0, "a rejected block must not run"
-    seq += 1
-    await host.send(F.encode(F.PARAM, seq, F.param_payload(0, [(29, words[29])])))
+    assert await host.send(F.PARAM, F.param_payload(0, [(29, words[29])])) == 0
     t_ref = 5 << 12                                    # 5 N m in Q5.12
-    for ftype, payload in ((F.COMMIT, bytes([0])), (F.COMMAND, F.command_payload(F.CMD_SET_REF, t_ref)),
-                           (F.COMMAND, F.command_payload(F.CMD_STREAM, 3)), (F.COMMAND, F.command_payload(F.CMD_ENGAGE))):
-        seq += 1
-        await host.send(F.encode(ftype, seq, payload))
-    await Timer(2 * cpb * CLK_NS * 10, "ns")
+    assert await host.send(F.COMMIT, bytes([0])) == 0
+    for payload in (F.command_payload(F.CMD_SET_REF, t_ref), F.command_payload(F.CMD_STREAM, 3),
+                    F.command_payload(F.CMD_ENGAGE)):
+        assert await host.send(F.COMMAND, payload) == 0
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_HALT)) == 4          # not on this device
+    assert await host.send(F.PARAM, F.param_payload(0, [(29, 1)])) == 3            # engaged: not allowed
+    assert await host.send(F.COMMIT, bytes([0])) == 3
+    good = host.seq
+    # rejected frames are never acted on, only counted: a bad CRC, a truncated body, a replay, an unknown type
+    f = bytearray(F.encode(F.COMMAND, host.seq + 1, F.command_payload(F.CMD_DISENGAGE)))
+    f[-2] ^= 0x01 if f[-2] ^ 0x01 not in (0x7D, 0x7E) else 0x02
+    await term.send(bytes(f))
+    await term.send(F.encode(F.COMMAND, host.seq + 1, F.command_payload(F.CMD_DISENGAGE))[:5] + b"\x7e")
+    await term.send(F.encode(F.COMMAND, host.seq, F.command_payload(F.CMD_DISENGAGE)))
+    head = struct.pack("<BBH", 0, 0x09, host.seq + 1)                     # TYPE 0x09 does not exist
+    await term.send(bytes((F.FLAG,)) + F.escape(head + struct.pack("<H", F.crc16(head))) + bytes((F.FLAG,)))
+    st = await host.send(F.PING, reply=F.STATS)
+    assert st == {"ok": good + 1, "crc": 1, "truncated": 1, "malformed": 1, "replayed": 1,
+                  "last_accepted": good, "chain": 0, "state": 1}, st
+    st = await host.send(F.COMMAND, F.command_payload(F.CMD_STATS), reply=F.STATS)
+    assert st["ok"] == good + 2 and st["last_accepted"] == host.seq
     for _ in range(30):                                # ticks with a moving Hall signal
         volts[0] = g.uniform(0.6, 1.6)
         await RisingEdge(dut.u_ctrl.done)
@@ -118,11 +180,13 @@ async def closed_loop_with_frames(dut):
     for w, r in list(zip(dac.writes, log))[-25:]:
         assert w[2] == 0 and w[3] == min(max(2048 + (r[4] >> shift), 0), 4095), (w, r)
     # telemetry frames
-    dec = F.Decoder()
-    tel = [F.parse_telemetry(f.payload) for f in dec.feed(bytes(host.received)) if f.type == F.TELEMETRY]
-    assert dec.rejected == 0 and len(tel) >= 5
+    host.poll()
+    tel = [F.parse_telemetry(f.payload) for f in host.frames if f.type == F.TELEMETRY]
+    assert host.dec.rejected == 0 and len(tel) >= 5
+    assert [f.seq for f in host.frames] == list(range(1, len(host.frames) + 1))
     by_tick = {k + 1: r for k, r in enumerate(log)}
     for t in tel:
         r = by_tick[t["tick"]]
         assert t["state"] == 1 and t["fault"] == 0 and t["hall0"] == r[0] and t["out0"] == r[3], (t, r)
+
 

@@ -44,8 +44,8 @@ MODULES = {
     "proto_rx": ["proto_rx", "crc16"],
     "board_s3e": ["board_s3e", "strobe", "amp_ltc6912", "adc_ltc1407a", "dac_ltc2624", "spi_master", "uart_rx",
                   "proto_rx", "crc16", "ctrl_unit", "fx_regs", "fx_check", "fx_core",
-                  "fx_rshr", "fx_sat", "telemetry_tx", "proto_tx", "uart_tx"],
-    "telemetry_tx": ["telemetry_tx", "proto_tx", "crc16", "uart_tx"],
+                  "fx_rshr", "fx_sat", "reply_tx", "proto_tx", "uart_tx"],
+    "reply_tx": ["reply_tx", "proto_tx", "crc16", "uart_tx"],
     "ctrl_unit": ["ctrl_unit", "fx_regs", "fx_check", "fx_core", "fx_rshr", "fx_sat"],
 }
 

@@ -8,9 +8,8 @@
   LUTs are the LUT1..LUT4 rows summed plus the LUTs the distributed-RAM cells occupy (yosys's
   own LC estimate assumes 6-input LUTs; the Spartan-3E has 4-input ones), flip-flops every FD*
   cell, MULT18X18* and RAMB16* counted;
-* yosys `synth_ice40` + nextpnr-ice40 (iCE40HX8K, CT256) place and route of `ctrl_unit` (without
-  the write-time range checks, CHECK = 0: with them it needs 104 % of the HX8K's cells): no open
-  place-and-route exists for the Spartan-3E, so the achieved Fmax on the iCE40 (a slower
+* yosys `synth_ice40` + nextpnr-ice40 (iCE40HX8K, CT256) place and route of `ctrl_unit` (the
+  board build, range checks included): no open place-and-route exists for the Spartan-3E, so the achieved Fmax on the iCE40 (a slower
   4-LUT fabric, multipliers in logic) is reported as a proxy, `fmax_mhz_ice40`;
 * `board_s3e`: the whole board top (SPI drivers, UART, protocol, core) for comparison;
 * `latency_cycles`: clk edges per control update, measured by the core's cocotb test on the
@@ -108,7 +107,7 @@ def _cells(stat_text: str) -> dict:
 # distributed RAM occupies LUTs too: the LUTs each Spartan-3E LUT-RAM primitive takes (UG331)
 LUTRAM_LUTS = {"RAM16X1S": 1, "RAM16X1D": 2, "RAM32X1S": 2, "RAM64X1S": 4}
 
-ICE40_PARAMS = {"CHECK": 0}   # the write-time range checks do not fit beside the core on the HX8K
+ICE40_PARAMS: dict = {}   # the board build as it is (it fits the HX8K with room to spare)
 
 
 def ice40_fmax(top: str, work: Path, freq_mhz: float = 50.0, seed: int = 1) -> dict:
