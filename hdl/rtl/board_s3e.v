@@ -8,12 +8,16 @@
 // writes parameter words while disengaged, COMMIT validates the block as written (fx_regs `status`,
 // validate_paper_a) and, if it is valid, re-initializes the core's state, else raises fault 4 (bad
 // parameters); COMMAND 1/2 engage (only with a valid committed block and no fault) / disengage,
-// 4 clears the fault, 5 sets the reference (Q5.12), 7 streams TELEMETRY every arg-th tick.
+// 4 clears the fault, 5 sets the reference (Q5.12), 6 reports STATS, 7 streams TELEMETRY every
+// arg-th tick; PING answers STATS (also sent once after reset); every PARAM / COMMIT / COMMAND
+// gets an ACK with the protocol's status. SAMPLE (u32 tick, i32 hall_code, i32 t_ref) puts the
+// board in the loop: the ADC-driven ticks stop, each SAMPLE runs one control step on the host's
+// inputs and is answered by OUTPUT (lock-step hardware in the loop).
 //
 // The ADC's two's-complement code becomes the chain's unsigned code by adding 2^13 (offset binary,
 // docs/fixed-point.md, adc_bits = 14). The Q3.14 command goes to DAC A as 2048 + i_cmd / 2^DAC_SHIFT,
 // clipped to 0..4095 (chosen: +-8 A over the DAC span around mid-scale = 0 A); disengaged, the
-// DAC holds the 0 A code. Not here (see docs/fpga.md): ACK/STATS replies, a staging copy, SAMPLE.
+// DAC holds the 0 A code. Not here (see docs/fpga.md): a staging copy of the parameter block.
 `default_nettype none
 
 module board_s3e #(
@@ -62,12 +66,19 @@ module board_s3e #(
     reg  [15:0] stream_every, stream_count;
     reg  signed [17:0] t_ref;
     reg  [11:0] dac_code;
+    // SAMPLE (hardware in the loop): the host's inputs replace the ADC and the reference
+    reg         hil, s_run, s_done;
+    reg  [95:0] sbuf;                          // u32 tick, i32 hall_code, i32 t_ref
+    wire        s_req;                         // a SAMPLE waits for its step
 
     wire amp_done, amp_busy, adc_done, adc_busy, dac_done, dac_busy, core_done, core_busy;
     wire amp_sck, amp_mosi, adc_sck, dac_sck, dac_mosi;
     wire signed [13:0] ch0, ch1;
     wire [15:0] hall = {2'b00, ch0 ^ 14'h2000};  // two's complement + 2^13 = offset binary
     wire signed [17:0] t_s, t_hat, i_cmd;
+    wire signed [31:0] integ, d_state;
+    wire [15:0] s_hall = sbuf[63] ? 16'd0 : (|sbuf[62:48] ? 16'hFFFF : sbuf[47:32]);  // clamp (bits <= 16)
+    wire [15:0] core_hall = hil ? s_hall : hall;
 
     // the current command as a DAC code
     wire signed [17:0] i_scaled = i_cmd >>> DAC_SHIFT;
@@ -75,8 +86,9 @@ module board_s3e #(
     wire [11:0] code_clip = code_w < 0 ? 12'd0 : (code_w > 19'sd4095 ? 12'd4095 : code_w[11:0]);
 
     always @(posedge clk) begin
-        amp_go <= 1'b0; adc_go <= 1'b0; core_go <= 1'b0; dac_go <= 1'b0;
+        amp_go <= 1'b0; adc_go <= 1'b0; core_go <= 1'b0; dac_go <= 1'b0; s_done <= 1'b0;
         if (rst) begin
+            s_run     <= 1'b0;
             seq_state <= S_AMP;
             n_tick    <= 32'd0;
             dac_code  <= 12'd2048;
@@ -84,14 +96,19 @@ module board_s3e #(
             case (seq_state)
                 S_AMP:  begin amp_go <= 1'b1; seq_state <= S_AMPW; end
                 S_AMPW: if (amp_done) seq_state <= S_IDLE;
-                S_IDLE: if (tick) begin adc_go <= 1'b1; seq_state <= S_ADC; end
+                S_IDLE: if (s_req && !s_run && !s_done) begin  // a SAMPLE's step, once
+                    s_run <= 1'b1; core_go <= 1'b1; seq_state <= S_CORE;
+                end else if (tick && !hil) begin adc_go <= 1'b1; seq_state <= S_ADC; end
                 S_ADC:  if (adc_done) begin core_go <= 1'b1; seq_state <= S_CORE; end
                 S_CORE: if (core_done) begin
                     dac_code  <= engaged ? code_clip : 12'd2048;
                     dac_go    <= 1'b1;
                     seq_state <= S_DAC;
                 end
-                S_DAC:  if (dac_done) begin n_tick <= n_tick + 1'b1; seq_state <= S_IDLE; end
+                S_DAC:  if (dac_done) begin
+                    n_tick <= n_tick + 1'b1; seq_state <= S_IDLE;
+                    if (s_run) begin s_run <= 1'b0; s_done <= 1'b1; end
+                end
                 default: seq_state <= S_IDLE;
             endcase
         end
@@ -132,9 +149,10 @@ module board_s3e #(
     );
 
     // payload reader: one byte per clk into `word` (little-endian), a step per field
-    localparam [2:0] H_IDLE = 3'd0, H_HEAD = 3'd1, H_ITEM = 3'd2, H_CMD = 3'd3, H_WRITE = 3'd4, H_DO = 3'd5,
-                     H_COMMIT = 3'd6;
-    reg  [2:0]  h_state;
+    localparam [3:0] H_IDLE = 4'd0, H_HEAD = 4'd1, H_ITEM = 4'd2, H_CMD = 4'd3, H_WRITE = 4'd4, H_DO = 4'd5,
+                     H_COMMIT = 4'd6, H_SAMPLE = 4'd7, H_SWAIT = 4'd8;
+    reg  [3:0]  h_state;
+    assign s_req = h_state == H_SWAIT;
     reg  [3:0]  j;                             // byte within the field being read
     reg  [3:0]  items, item;
     reg  [7:0]  ftype_l;
@@ -148,7 +166,7 @@ module board_s3e #(
 
     // replies: ACK per PARAM / COMMIT / COMMAND (status: 0 ok, 1 chain, 2 index, 3 state,
     // 4 command, 16 + k validation error k), STATS for PING and COMMAND 6 and once after reset
-    reg         ack_go, stats_go, chk, bad_idx;
+    reg         ack_go, stats_go, out_go, chk, bad_idx;
     reg  [7:0]  ack_st;
     reg  [15:0] seq_l;
 
@@ -157,7 +175,9 @@ module board_s3e #(
         core_init <= 1'b0;
         ack_go <= 1'b0;
         stats_go <= 1'b0;
+        out_go <= 1'b0;
         if (rst) begin
+            hil <= 1'b0; sbuf <= 96'd0;
             h_state <= H_IDLE; rd_addr <= 6'd0; j <= 4'd0; items <= 4'd0; item <= 4'd0; ftype_l <= 8'd0;
             word <= 48'd0; waddr <= 6'd0; wdata <= 32'd0; seq_l <= 16'd0; ack_st <= 8'd0; chk <= 1'b1;
             bad_idx <= 1'b0;
@@ -174,6 +194,8 @@ module board_s3e #(
                         8'h02: h_state <= H_HEAD;   // PARAM: u8 chain, u8 n, n x (u16, i32)
                         8'h03: h_state <= H_COMMIT; // COMMIT: u8 chain
                         8'h04: h_state <= H_CMD;    // COMMAND: u8 code, i32 arg
+                        8'h05: if (f_len == 8'd12) h_state <= H_SAMPLE;   // u32 tick, i32 hall_code, i32 t_ref
+                               else begin ack_st <= 8'd2; ack_go <= 1'b1; end  // not paper-a's 2 inputs
                         default: ;
                     endcase
                 end
@@ -228,6 +250,14 @@ module board_s3e #(
                         ack_st <= chk ? 8'd2 : 8'd0; ack_go <= 1'b1; h_state <= H_IDLE;  // whole or nothing
                     end
                 end
+                H_SAMPLE: begin                             // 12 bytes into sbuf, then one step
+                    sbuf <= {rd_data, sbuf[95:8]};
+                    rd_addr <= rd_addr + 1'b1;
+                    if (j == 4'd11) begin
+                        j <= 4'd0; hil <= 1'b1; h_state <= H_SWAIT;
+                    end else j <= j + 1'b1;
+                end
+                H_SWAIT: if (s_done) begin out_go <= 1'b1; h_state <= H_IDLE; end
                 H_CMD: begin                                // 5 bytes: code, arg (i32 LE)
                     word <= {rd_data, word[47:8]};
                     rd_addr <= rd_addr + 1'b1;
@@ -265,7 +295,8 @@ module board_s3e #(
 
     ctrl_unit #(.FIXED_FORMATS(1)) u_ctrl (
         .clk(clk), .rst(rst), .we(we), .addr(waddr), .wdata(wdata), .init(core_init), .start(core_go),
-        .hall_code(hall), .t_ref(t_ref), .t_s(t_s), .t_hat(t_hat), .i_cmd(i_cmd), .done(core_done),
+        .hall_code(core_hall), .t_ref(hil ? sat18(sbuf[95:64]) : t_ref), .t_s(t_s), .t_hat(t_hat),
+        .i_cmd(i_cmd), .integ(integ), .d(d_state), .done(core_done),
         .busy(core_busy), .status(param_status), .status_valid(param_valid)
     );
 
@@ -287,6 +318,9 @@ module board_s3e #(
         .clk(clk), .rst(rst), .ack(ack_go), .ack_seq(seq_l), .ack_type(ftype_l), .ack_status(ack_st),
         .stats(stats_go && !rst),
         .stats_fields({dev_state, committed ? 8'd0 : 8'd255, last_seq, n_rep, n_mal, n_trunc, n_crc, n_ok}),
+        .outp(out_go), .out_len(engaged ? 8'd34 : 8'd14),
+        .out_fields({d_state, integ, {{14{i_cmd[17]}}, i_cmd}, {{14{t_hat[17]}}, t_hat}, {{14{t_s[17]}}, t_s},
+                     32'd0, 16'd0, {4'd0, dac_code} - 16'd2048, fault, dev_state, sbuf[31:0]}),
         .send(tel_go), .tick(n_tick), .state(dev_state), .fault(fault),
         .duty0({4'd0, dac_code} - 16'd2048), .duty1(16'd0), .adc({48'd0, hall}),
         .out0({{14{t_hat[17]}}, t_hat}), .busy(tel_busy), .txd(RS232_DCE_TXD)

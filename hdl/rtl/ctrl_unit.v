@@ -21,6 +21,8 @@ module ctrl_unit #(
     output wire signed [17:0] t_s,
     output wire signed [17:0] t_hat,
     output wire signed [17:0] i_cmd,
+    output wire signed [31:0] integ,      // the PID states after the update (Q3.28)
+    output wire signed [31:0] d,
     output wire               done,
     output wire               busy,
     output wire signed [7:0]  status,     // the written block's validation code (0 = valid)
@@ -34,7 +36,6 @@ module ctrl_unit #(
     wire [2:0]  arx_na, arx_nb;
     wire [1:0]  arx_nk;
     wire [17:0] y_init, u_init, i_min, i_max;
-    wire [31:0] integ, d;
 
     fx_regs #(.CHECK(CHECK), .FIXED_FORMATS(FIXED_FORMATS)) u_regs (
         .clk(clk), .rst(rst), .we(we), .addr(addr), .wdata(wdata), .adc_bits(adc_bits), .code0(code0),
@@ -53,7 +54,7 @@ module ctrl_unit #(
         .done(done), .busy(busy)
     );
 
-    wire unused = &{1'b0, integ, d, i_min, i_max};
+    wire unused = &{1'b0, i_min, i_max};
 endmodule
 
 `default_nettype wire

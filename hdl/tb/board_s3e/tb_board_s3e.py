@@ -66,7 +66,7 @@ class Host:
             seq, typ, status = F.parse_ack(f.payload)
             assert (seq, typ) == (self.seq, ftype), (seq, typ, self.seq, ftype)
             return status
-        return F.parse_stats(f.payload)
+        return F.parse_stats(f.payload) if reply == F.STATS else f
 
 
 async def core_monitor(dut, log):
@@ -190,3 +190,28 @@ async def closed_loop_with_frames(dut):
         assert t["state"] == 1 and t["fault"] == 0 and t["hall0"] == r[0] and t["out0"] == r[3], (t, r)
 
 
+    # hardware in the loop: the first SAMPLE stops the ADC-driven ticks; then a fresh block state
+    # (disengage, COMMIT = init, engage) and lock-step SAMPLE -> OUTPUT against a fresh oracle
+    assert await host.send(F.SAMPLE, F.sample_payload(7, [8192, 0, 0])) == 2        # 3 inputs: not paper-a's
+    out = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(1, [8192, 0]), reply=F.OUTPUT)).payload)
+    assert out.tick == 1 and out.state == 1 and len(out.outputs) == 5
+    tick_ns = int(dut.TICK_DIV.value) * CLK_NS
+    await Timer(tick_ns, "ns")                        # a tick already under way finishes
+    n_dac = len(dac.writes)
+    await Timer(3 * tick_ns, "ns")
+    assert len(dac.writes) == n_dac, "in the loop, only a SAMPLE runs a control step"
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_DISENGAGE)) == 0
+    out = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(2, [8192, 0]), reply=F.OUTPUT)).payload)
+    assert out.state == 0 and out.outputs == () and out.duty == (0, 0)              # disengaged: no outputs
+    assert await host.send(F.COMMIT, bytes([0])) == 0
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 0
+    oracle = fx.PaperAFx(p)
+    for k in range(40):
+        code = g.choice([g.randint(0, (1 << 14) - 1), g.randint(-(1 << 20), 1 << 20)])
+        ref = g.choice([g.randint(-(1 << 17), (1 << 17) - 1), g.randint(-(1 << 24), 1 << 24)])
+        f = await host.send(F.SAMPLE, F.sample_payload(100 + k, [code, ref]), reply=F.OUTPUT)
+        out = F.parse_output(f.payload)
+        want = oracle.row(code, ref)
+        assert out.tick == 100 + k and out.state == 1 and out.outputs == want, (k, code, ref, out, want)
+        assert out.duty[0] == min(max(2048 + (want[2] >> shift), 0), 4095) - 2048
+    assert not dac.errors, dac.errors[:5]

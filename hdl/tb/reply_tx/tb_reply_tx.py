@@ -13,7 +13,7 @@ from mract.device import frames
 async def frames_decode_with_the_python_codec(dut):
     cpb = int(dut.CLKS_PER_BIT.value)
     g = rng("telemetry")
-    dut.send.value = dut.ack.value = dut.stats.value = 0
+    dut.send.value = dut.ack.value = dut.stats.value = dut.outp.value = 0
     term = UartTerminal(None, dut.txd, bit_ns=cpb * CLK_NS)
     await start(dut)
     sent = []
@@ -67,7 +67,7 @@ async def acks_and_stats_decode_with_the_python_codec(dut):
     """ACK and STATS requests, some while a frame is going out (they wait), in sequence order."""
     cpb = int(dut.CLKS_PER_BIT.value)
     g = rng("replies")
-    dut.send.value = dut.ack.value = dut.stats.value = 0
+    dut.send.value = dut.ack.value = dut.stats.value = dut.outp.value = 0
     term = UartTerminal(None, dut.txd, bit_ns=cpb * CLK_NS)
     await start(dut)
     want = []
