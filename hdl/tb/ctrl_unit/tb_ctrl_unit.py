@@ -6,22 +6,24 @@ import cocotb
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import n_random, rng, start
-from fxparams import golden_cases, random_block, random_inputs
+from fxparams import golden_cases, random_block, random_inputs, words
 from mract.control import fixed_point as fx
 
 # the synthesized formats (fx_regs defaults)
 FIXED = {"u_shift": 11, "poly_f": [13, 13, 11, 11, 12], "arx_f": 17, "kp_f": 18, "ki_f": 20, "kd_f": 30}
 
 
-def words(p: fx.PaperAParams) -> list[int]:
-    """The block as the i32 words of mract_fx_paper_a_params, in index order."""
-    out = []
-    for v in p.to_dict().values():
-        out += list(v) if isinstance(v, list) else [v]
-    return out
+async def settle(dut):
+    """Wait until `status` covers every word written (fx_regs' scanner: 39 clks, 103 after reset)."""
+    for _ in range(200):
+        await RisingEdge(dut.clk)
+        if int(dut.status_valid.value):
+            return
+    raise AssertionError("status_valid never rose")
 
 
 async def load(dut, p):
+    await settle(dut)                    # after reset the flags are cleared first
     for k, w in enumerate(words(p)):
         dut.we.value, dut.addr.value, dut.wdata.value = 1, k, w & 0xFFFFFFFF
         await RisingEdge(dut.clk)
@@ -72,10 +74,11 @@ async def validation_codes_of_every_vector_block(dut):
     fixed = int(dut.FIXED_FORMATS.value) != 0
     dut.we.value = dut.start.value = dut.init.value = 0
     await start(dut)
+    await settle(dut)
     assert dut.status.value.to_signed() == fx.E_RANGE          # nothing written since reset
     for name, p, code in golden_cases(rejected=True):
         await load(dut, p)
-        await RisingEdge(dut.clk)
+        await settle(dut)
         want = code
         if fixed and code == fx.OK and not fits_fixed(p):
             want = fx.E_FORMAT
@@ -94,7 +97,7 @@ async def validation_codes_of_every_vector_block(dut):
         if fixed and want == fx.OK and not fits_fixed(q):
             want = fx.E_FORMAT
         await load(dut, q)
-        await RisingEdge(dut.clk)
+        await settle(dut)
         assert dut.status.value.to_signed() == want, f"word {i} = {w[i]}: RTL {dut.status.value.to_signed()}, oracle {want}"
 
 

@@ -5,11 +5,11 @@
 * `synth_xilinx -family xc3se -nowidelut` of `ctrl_unit` (parameter registers + core, fraction
   counts fixed at synthesis time: the board build, the top-level figures), of `ctrl_unit` with
   the fraction counts as registers, and of `fx_core` alone (every field an input);
-  LUTs are the LUT1..LUT4 rows summed (yosys's own LC estimate assumes 6-input LUTs; the
-  Spartan-3E has 4-input ones), flip-flops every FD* cell, MULT18X18* and RAMB16* counted;
-* yosys `synth_ice40` + nextpnr-ice40 (iCE40HX8K, CT256) place and route of `ctrl_unit` (without
-  the write-time range checks, CHECK = 0: with them it needs 104 % of the HX8K's cells): no open
-  place-and-route exists for the Spartan-3E, so the achieved Fmax on the iCE40 (a slower
+  LUTs are the LUT1..LUT4 rows summed plus the LUTs the distributed-RAM cells occupy (yosys's
+  own LC estimate assumes 6-input LUTs; the Spartan-3E has 4-input ones), flip-flops every FD*
+  cell, MULT18X18* and RAMB16* counted;
+* yosys `synth_ice40` + nextpnr-ice40 (iCE40HX8K, CT256) place and route of `ctrl_unit` (the
+  board build, range checks included): no open place-and-route exists for the Spartan-3E, so the achieved Fmax on the iCE40 (a slower
   4-LUT fabric, multipliers in logic) is reported as a proxy, `fmax_mhz_ice40`;
 * `board_s3e`: the whole board top (SPI drivers, UART, protocol, core) for comparison;
 * `latency_cycles`: clk edges per control update, measured by the core's cocotb test on the
@@ -74,9 +74,11 @@ def xilinx_stats(top: str, work: Path, params: dict | None = None, tag: str = ""
     _run(["yosys", "-q", "-p", script], work, work / f"{name}_xc3se.log")
     cells = _cells(stat.read_text())
     luts = {k: v for k, v in cells.items() if k in ("LUT1", "LUT2", "LUT3", "LUT4")}
+    lutram = sum(n * cells.get(k, 0) for k, n in LUTRAM_LUTS.items())
     return {
-        "luts": sum(luts.values()),
+        "luts": sum(luts.values()) + lutram,
         "luts_by_size": luts,
+        "lutram_luts": lutram,
         "ffs": sum(v for k, v in cells.items() if k.startswith("FD")),
         "mult18x18": sum(v for k, v in cells.items() if k.startswith("MULT18X18")),
         "bram": sum(v for k, v in cells.items() if k.startswith("RAMB16")),
@@ -102,7 +104,10 @@ def _cells(stat_text: str) -> dict:
     return cells
 
 
-ICE40_PARAMS = {"CHECK": 0}   # the write-time range checks do not fit beside the core on the HX8K
+# distributed RAM occupies LUTs too: the LUTs each Spartan-3E LUT-RAM primitive takes (UG331)
+LUTRAM_LUTS = {"RAM16X1S": 1, "RAM16X1D": 2, "RAM32X1S": 2, "RAM64X1S": 4}
+
+ICE40_PARAMS: dict = {}   # the board build as it is (it fits the HX8K with room to spare)
 
 
 def ice40_fmax(top: str, work: Path, freq_mhz: float = 50.0, seed: int = 1) -> dict:
