@@ -127,6 +127,10 @@ def main():
     ap.add_argument("--json", type=Path, help="also write the results here")
     args = ap.parse_args()
     if args.target:  # one target in this process
+        if args.target == "kernel":
+            # mutants of jitted functions reach their callers only with the JIT off; numba reads this at
+            # import, which run_target does after this line
+            os.environ["NUMBA_DISABLE_JIT"] = "1"
         result = run_target(args.target)
         print("RESULT " + json.dumps(result))
         return
