@@ -29,14 +29,14 @@ $(BUILD)/qemu.elf: stm32f4/startup.c qemu/hal_qemu.c qemu/main.c $(APP_SRC) $(wi
 	$(CROSS)gcc $(ARM_FLAGS) -DAPP_LOCKSTEP=1 $(filter %.c,$^) $(LD_FLAGS) -o $@
 	$(CROSS)size $@
 
-$(BUILD)/test_app: test_app.c app/app.c app/clutch.c $(FW)/protocol/mract_proto.c $(wildcard */*.h)
+$(BUILD)/test_app: test_app.c check.h app/app.c app/clutch.c $(FW)/protocol/mract_proto.c $(wildcard */*.h)
 	@mkdir -p $(BUILD)
 	cc $(CWARN) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(INC) -DAPP_LOCKSTEP=1 \
 		$(filter %.c,$^) -o $@
 
 # hal_stm32f4.c unchanged, its registers a table in the test (MRACT_FAKE_REGS), with the real
 # application, protocol, chains and library behind it
-$(BUILD)/test_hal: stm32f4/test_hal.c stm32f4/hal_stm32f4.c $(APP_SRC) $(wildcard */*.h)
+$(BUILD)/test_hal: stm32f4/test_hal.c check.h stm32f4/hal_stm32f4.c $(APP_SRC) $(wildcard */*.h)
 	@mkdir -p $(BUILD)
 	cc $(CWARN) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(INC) -DMRACT_FAKE_REGS=1 \
 		$(filter %.c,$^) -o $@

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "check.h"
 #include "app.h"
 #include "chain.h"
 
@@ -71,13 +72,6 @@ int chain_step(const int32_t *in, int32_t *out, int32_t i_cmd[2], int16_t duty[2
 }
 
 /* ---- helpers ---- */
-static int checks, passed;
-#define CHECK(cond)                                                                                   \
-    do {                                                                                              \
-        checks++;                                                                                     \
-        if (cond) passed++;                                                                           \
-        else printf("FAIL line %d: %s\n", __LINE__, #cond);                                           \
-    } while (0)
 
 static uint16_t seq;
 static mp_rx_t host_rx;
@@ -270,6 +264,5 @@ int main(void)
         uint8_t p[5] = {MP_CMD_STATS};
         CHECK(request(MP_COMMAND, p, 5) && reply.type == MP_STATS && mp_get_u32(reply.payload + 4) == 1);
     }
-    printf("app checks: %d/%d passed\n", passed, checks);
-    return passed == checks ? 0 : 1;
+    return check_summary("app");
 }

@@ -12,6 +12,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "../check.h"
 #include "app.h"
 #include "chain.h"
 #include "stm32f4_regs.h"
@@ -89,13 +90,6 @@ void TIM2_IRQHandler(void);
 void USART1_IRQHandler(void);
 
 /* ---- checks ---- */
-static int checks, passed;
-#define CHECK(cond)                                                                                   \
-    do {                                                                                              \
-        checks++;                                                                                     \
-        if (cond) passed++;                                                                           \
-        else printf("FAIL line %d: %s\n", __LINE__, #cond);                                           \
-    } while (0)
 
 static uint32_t field(uint32_t v, unsigned sh, unsigned bits) { return (v >> sh) & ((1u << bits) - 1u); }
 
@@ -356,6 +350,5 @@ int main(void)
     hal_idle(); /* nothing received: sleeps (WFI) with interrupts back on */
     CHECK(wfi == 1 && !irq_masked);
 
-    printf("hal checks: %d/%d passed\n", passed, checks);
-    return passed == checks ? 0 : 1;
+    return check_summary("hal");
 }
