@@ -35,12 +35,12 @@ module ctrl_unit #(
     wire [24:0] poly_f;
     wire [2:0]  arx_na, arx_nb;
     wire [1:0]  arx_nk;
-    wire [17:0] y_init, u_init, i_min, i_max;
+    wire [17:0] i_min, i_max;
 
     fx_regs #(.CHECK(CHECK), .FIXED_FORMATS(FIXED_FORMATS)) u_regs (
         .clk(clk), .rst(rst), .we(we), .addr(addr), .wdata(wdata), .adc_bits(adc_bits), .code0(code0),
         .u_shift(u_shift), .poly_odd(poly_odd), .poly_f(poly_f), .arx_na(arx_na), .arx_nb(arx_nb),
-        .arx_nk(arx_nk), .arx_f(arx_f), .y_init(y_init), .u_init(u_init), .kp_f(kp_f), .ki_f(ki_f),
+        .arx_nk(arx_nk), .arx_f(arx_f), .kp_f(kp_f), .ki_f(ki_f),
         .kd_f(kd_f), .i_min(i_min), .i_max(i_max), .status(status),
         .status_valid(status_valid)
     );
@@ -49,7 +49,7 @@ module ctrl_unit #(
         .clk(clk), .rst(rst), .init(init), .start(start), .hall_code({16'd0, hall_code}),
         .t_ref({{14{t_ref[17]}}, t_ref}), .we(we), .addr(addr), .wdata(wdata), .adc_bits(adc_bits),
         .code0(code0), .u_shift(u_shift), .poly_odd(poly_odd), .poly_f(poly_f), .arx_na(arx_na),
-        .arx_nb(arx_nb), .arx_nk(arx_nk), .arx_f(arx_f), .y_init(y_init), .u_init(u_init), .kp_f(kp_f),
+        .arx_nb(arx_nb), .arx_nk(arx_nk), .arx_f(arx_f), .kp_f(kp_f),
         .ki_f(ki_f), .kd_f(kd_f), .t_s(t_s), .t_hat(t_hat), .i_cmd(i_cmd), .integ(integ), .d(d),
         .done(done), .busy(busy)
     );

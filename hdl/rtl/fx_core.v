@@ -7,6 +7,10 @@
 //   Y = ADD + R | ADD - R | ADD + ~R   ADD: 0, coefficient, acc, a PID state
 //   result = sat_op(Y)  -> acc, a signal slot, a PID state, an output
 //
+// The rounding's last increment is folded into the adder: ADD + R = floor((2 ADD + t + c) / 2)
+// with fx_rshr's t and c, ADD - R = floor((2 ADD + 1 + ~t + ~c) / 2), ADD + ~R (only at
+// s = 0, c = 0) = floor((2 ADD + ~t) / 2).
+//
 // Program (one clk each; n_b = arx_nb, n_a = arx_na):
 //   U      u   = min(|rshr(x u_gain, u_shift)|, 65536)   (rshr is odd: = rshr(|x| u_gain, .))
 //   LDH    h   = c4
@@ -32,15 +36,20 @@
 // Latency: 7 + nb + na + 15 clks from the edge that samples `start` to the one that raises
 // `done` (26 for dasa-hall's na = nb = 2, 30 at na = nb = 4).
 //
-// Storage: the coefficients (u_gain, poly_c, arx_a, arx_b, kp, ki, kd, ad, i_min, i_max), written
-// by their PARAM index through we/addr/wdata, sit in a block RAM read one clk ahead of their
-// operation; the histories and h in a 16 x 18 distributed RAM (rings: a push moves a pointer),
-// I, I' and D in registers. `init` clears the PID states and the history counters: history
-// slots not yet written since init read as u_init / y_init.
+// Control: each operation's control word sits in a block ROM (`ucode`) read at the next
+// operation's address, so the datapath's selects and load enables come straight from the ROM's
+// output register; only the loops (IDLE, FILL, B, A) decide their successor in logic.
+//
+// Storage: the coefficients (u_gain, poly_c, arx_a, arx_b, y_init, u_init, kp, ki, kd, ad, i_min,
+// i_max), written by their PARAM index through we/addr/wdata, sit in a block RAM read one clk
+// ahead of their operation; the histories and h in a 16 x 18 distributed RAM (rings: a push moves
+// a pointer), I, I' and D in registers. `init` clears the PID states and fills the histories
+// with u_init / y_init (FILL, 12 clks, `busy` meanwhile; a `start` then waits for its end).
 //
 // FIXED = 1: the fraction counts are constants (the ports are ignored), every shift amount is a
 // constant of its operation, all of them >= 0 (no left shifter), and the datapath narrows to
-// W = 40 bits: the widest value is then the ARX sum (8 products < 2^34 each).
+// W = 40 bits: the widest value is then the ARX sum (8 products < 2^34 each). Where every amount
+// is a or BIG + a (0 <= a <= 7, as on dasa-hall: BIG = 10), the shifter has four stages.
 `default_nettype none
 
 module fx_core #(
@@ -72,8 +81,6 @@ module fx_core #(
     input  wire [2:0]         arx_nb,
     input  wire [1:0]         arx_nk,
     input  wire [4:0]         arx_f,
-    input  wire signed [17:0] y_init,
-    input  wire signed [17:0] u_init,
     input  wire [4:0]         kp_f,
     input  wire [4:0]         ki_f,
     input  wire [4:0]         kd_f,
@@ -87,68 +94,215 @@ module fx_core #(
     output wire               busy
 );
     localparam integer W = FIXED != 0 ? 40 : 56;
+
+    // ---- shift amounts, by id (the ROM holds the id; FIXED: also the stages of its constant)
+    localparam [3:0] S0 = 4'd0, SU = 4'd1, SH3 = 4'd2, SH2 = 4'd3, SH1 = 4'd4, SH0 = 4'd5, STS = 4'd6,
+                     SAF = 4'd7, S16 = 4'd8, S1 = 4'd9, SKD = 4'd10, SKI = 4'd11, SKP = 4'd12, S14 = 4'd13;
+    function signed [6:0] amount;
+        input [3:0] id;
+        input [5:0] us;
+        input [24:0] pf;
+        input [4:0] af, kpf, kif, kdf;
+        case (id)
+            SU:      amount = $signed({1'b0, us});
+            SH3:     amount = 7'sd16 + $signed({2'b0, pf[24:20]}) - $signed({2'b0, pf[19:15]});
+            SH2:     amount = 7'sd16 + $signed({2'b0, pf[19:15]}) - $signed({2'b0, pf[14:10]});
+            SH1:     amount = 7'sd16 + $signed({2'b0, pf[14:10]}) - $signed({2'b0, pf[9:5]});
+            SH0:     amount = 7'sd16 + $signed({2'b0, pf[9:5]}) - $signed({2'b0, pf[4:0]});
+            STS:     amount = $signed({2'b0, pf[4:0]}) - 7'sd12;
+            SAF:     amount = $signed({2'b0, af});
+            S16:     amount = 7'sd16;
+            S1:      amount = 7'sd1;
+            SKD:     amount = $signed({2'b0, kdf}) - 7'sd16;
+            SKI:     amount = $signed({2'b0, kif}) - 7'sd16;
+            SKP:     amount = $signed({2'b0, kpf}) - 7'sd16;
+            S14:     amount = 7'sd14;
+            default: amount = 7'sd0;
+        endcase
+    endfunction
+    function signed [6:0] fixed_amount;
+        input [3:0] id;
+        fixed_amount = amount(id, U_SHIFT, POLY_F, ARX_F, KP_F, KI_F, KD_F);
+    endfunction
     // the fixed formats must give right shifts only (the conversion's formats on dasa-hall do)
-    localparam integer F0 = {27'd0, POLY_F[4:0]}, F1 = {27'd0, POLY_F[9:5]}, F2 = {27'd0, POLY_F[14:10]},
-                       F3 = {27'd0, POLY_F[19:15]}, F4 = {27'd0, POLY_F[24:20]};
-    localparam         LEFT_NEEDED = F0 < 12 || KP_F < 5'd16 || KI_F < 5'd16 || KD_F < 5'd16 || 16 + F1 < F0
-                                     || 16 + F2 < F1 || 16 + F3 < F2 || 16 + F4 < F3;
+    function left_needed;
+        input integer n;                  // ids 0 .. n-1
+        integer i;
+        begin
+            left_needed = 1'b0;
+            for (i = 0; i < n; i = i + 1) if (fixed_amount(i[3:0]) < 7'sd0) left_needed = 1'b1;
+        end
+    endfunction
+    // the BIG stage (8 .. 31) of a four-stage shifter that makes every fixed amount, 0 if none does
+    function [6:0] big_stage;
+        input integer n;                  // ids 0 .. n-1
+        integer v, i;
+        reg signed [6:0] a;
+        reg ok;
+        begin
+            big_stage = 7'd0;
+            for (v = 31; v >= 8; v = v - 1) begin
+                ok = 1'b1;
+                for (i = 0; i < n; i = i + 1) begin
+                    a = fixed_amount(i[3:0]);
+                    if (a > 7'sd7 && (a < $signed(v[6:0]) || a > $signed(v[6:0]) + 7'sd7)) ok = 1'b0;
+                end
+                if (ok) big_stage = v[6:0];
+            end
+        end
+    endfunction
+    localparam [6:0] BIG = FIXED != 0 ? big_stage(14) : 7'd0;
+    function [3:0] stages;                // fixed amount of id as {BIG, 4, 2, 1} enables
+        input [3:0] id;
+        reg [6:0] a;
+        reg [2:0] b;
+        begin
+            a = fixed_amount(id);
+            b = a[2:0] - BIG[2:0];        // a - BIG, which is 0 .. 7
+            stages = $signed(a) > 7'sd7 ? {1'b1, b} : a[3:0];
+        end
+    endfunction
     generate
-        if (FIXED != 0 && LEFT_NEEDED) begin : bad_formats
+        if (FIXED != 0 && left_needed(14)) begin : bad_formats
             fixed_formats_need_left_shifts_build_with_FIXED_0 u_stop ();
         end
     endgenerate
 
     // ---- the program
-    localparam [4:0] IDLE = 5'd0, U = 5'd1, LDH = 5'd2, H3 = 5'd3, H2 = 5'd4, H1 = 5'd5, H0 = 5'd6,
-                     TS = 5'd7, OB = 5'd8, OA = 5'd9, ARXO = 5'd10, DLO = 5'd11, DHI = 5'd12, DR = 5'd13,
-                     DKD = 5'd14, II = 5'd15, IS = 5'd16, UD = 5'd17, PP = 5'd18, C1 = 5'd19, C2 = 5'd20,
-                     ICMD = 5'd21, CL1 = 5'd22, CL2 = 5'd23, CL3 = 5'd24;
+    localparam [4:0] IDLE = 5'd0, FILL = 5'd1, U = 5'd2, LDH = 5'd3, H3 = 5'd4, H2 = 5'd5, H1 = 5'd6,
+                     H0 = 5'd7, TS = 5'd8, OB = 5'd9, OA = 5'd10, ARXO = 5'd11, DLO = 5'd12, DHI = 5'd13,
+                     DR = 5'd14, DKD = 5'd15, II = 5'd16, IS = 5'd17, UD = 5'd18, PP = 5'd19, C1 = 5'd20,
+                     C2 = 5'd21, ICMD = 5'd22, CL1 = 5'd23, CL2 = 5'd24, CL3 = 5'd25;
+    // control word fields
+    localparam [2:0] BR_IDLE = 3'd0, BR_NEXT = 3'd1, BR_FILL = 3'd2, BR_B = 3'd3, BR_A = 3'd4;
+    localparam [1:0] MA_CQ = 2'd0, MA_U = 2'd1, MA_ONE = 2'd2;
+    localparam [2:0] MB_S = 3'd0, MB_X = 3'd1, MB_DLO = 3'd2, MB_DHI = 3'd3, MB_DY = 3'd4, MB_E = 3'd5,
+                     MB_LIM = 3'd6;
+    localparam [1:0] AD_0 = 2'd0, AD_CQ = 2'd1, AD_ACC = 2'd2, AD_P = 2'd3;
+    localparam [1:0] SB_NO = 2'd0, SB_YES = 2'd1, SB_XNEG = 2'd2, SB_ODD = 2'd3;
+    localparam [1:0] SA_H = 2'd0, SA_TS = 2'd1, SA_Y = 2'd2, SA_FILL = 2'd3;   // signal write slot
+    localparam [1:0] SR_H = 2'd0, SR_U = 2'd1, SR_Y = 2'd2;                    // signal read slot
+    localparam [1:0] PR_I = 2'd0, PR_D = 2'd1, PR_TK = 2'd2;                   // PID state read
+    localparam integer CW = 64;
+    localparam integer F_NX = 0, F_BR = 5, F_CN = 8, F_MA = 14, F_MB = 16, F_XACC = 19, F_XICM = 20,
+                       F_SHID = 21, F_STG = 25, F_HALF = 29, F_DR = 30, F_ADD = 31, F_ADDK = 33,
+                       F_ADDC = 34, F_SUB = 35, F_CIN0 = 37, F_ROFF = 38, F_SWE = 39, F_SWA = 40,
+                       F_SRA = 42, F_PRA = 44, F_CAB = 46, F_LU = 47, F_LACC = 48, F_LACCS = 49,
+                       F_LIN = 50, F_LTS = 51, F_LARX = 52, F_LD = 53, F_LAB = 54, F_LBL = 55,
+                       F_LICM = 56, F_LEND = 57, F_LDLO = 58;
 
-    reg  [4:0] pc;
+    function [CW-1:0] ucode;              // the control word of operation `op`
+        input [4:0] op;
+        reg [4:0] nx;
+        reg [2:0] br, mb;
+        reg [5:0] cn;
+        reg [1:0] ma, add, sub, swa, sra, pra;
+        reg [3:0] shid;
+        reg xacc, xicm, half, dr, addk, addc, cin0, roff, swe, cab;
+        reg lu, lacc, laccs, lin, lts, larx, ld, lab, lbl, licm, lend, ldlo;
+        begin
+            nx = op + 5'd1; br = BR_NEXT; cn = 6'd0; ma = MA_CQ; mb = MB_S; xacc = 1'b0; xicm = 1'b0;
+            shid = S0; half = 1'b1; dr = 1'b0; add = AD_0; addk = 1'b0; addc = 1'b0; sub = SB_NO;
+            cin0 = 1'b0; roff = 1'b0; swe = 1'b0; swa = SA_H; sra = SR_H; pra = PR_I; cab = 1'b0;
+            lu = 1'b0; lacc = 1'b0; laccs = 1'b0; lin = 1'b0; lts = 1'b0; larx = 1'b0; ld = 1'b0;
+            lab = 1'b0; lbl = 1'b0; licm = 1'b0; lend = 1'b0; ldlo = 1'b0;
+            case (op)
+                IDLE: begin br = BR_IDLE; cn = 6'd2; end                          // next: U (u_gain)
+                FILL: begin br = BR_FILL; add = AD_CQ; roff = 1'b1; swe = 1'b1; swa = SA_FILL; end
+                U:    begin cn = 6'd9; mb = MB_X; shid = SU; sub = SB_XNEG; lu = 1'b1; end
+                LDH:  begin cn = 6'd8; add = AD_CQ; roff = 1'b1; swe = 1'b1; end
+                H3:   begin cn = 6'd7; ma = MA_U; shid = SH3; add = AD_CQ; swe = 1'b1; end
+                H2:   begin cn = 6'd6; ma = MA_U; shid = SH2; add = AD_CQ; swe = 1'b1; end
+                H1:   begin cn = 6'd5; ma = MA_U; shid = SH1; add = AD_CQ; swe = 1'b1; end
+                H0:   begin ma = MA_U; shid = SH0; add = AD_CQ; swe = 1'b1; end
+                TS:   begin cn = 6'd22; ma = MA_ONE; shid = STS; sub = SB_ODD; swe = 1'b1; swa = SA_TS;
+                            lts = 1'b1; end
+                OB:   begin br = BR_B; sra = SR_U; add = AD_ACC; addk = 1'b1; lacc = 1'b1; end
+                OA:   begin br = BR_A; sra = SR_Y; add = AD_ACC; sub = SB_YES; lacc = 1'b1; end
+                ARXO: begin cn = 6'd35; xacc = 1'b1; shid = SAF; swe = 1'b1; swa = SA_Y; larx = 1'b1; end
+                DLO:  begin cn = 6'd35; mb = MB_DLO; pra = PR_D; shid = S16; half = 1'b0; lacc = 1'b1;
+                            ldlo = 1'b1; end
+                DHI:  begin mb = MB_DHI; pra = PR_D; add = AD_ACC; lacc = 1'b1; end
+                DR:   begin cn = 6'd33; xacc = 1'b1; shid = S1; dr = 1'b1; lacc = 1'b1; end
+                DKD:  begin cn = 6'd31; mb = MB_DY; shid = SKD; add = AD_ACC; sub = SB_YES; ld = 1'b1; end
+                II:   begin mb = MB_E; shid = SKI; lacc = 1'b1; laccs = 1'b1; end
+                IS:   begin xacc = 1'b1; add = AD_P; lacc = 1'b1; laccs = 1'b1; lin = 1'b1; end
+                UD:   begin cn = 6'd29; xacc = 1'b1; add = AD_P; pra = PR_D; lacc = 1'b1; end
+                PP:   begin cn = 6'd37; mb = MB_E; shid = SKP; add = AD_ACC; lacc = 1'b1; end
+                C1:   begin cn = 6'd36; mb = MB_LIM; add = AD_ACC; sub = SB_YES; cin0 = 1'b1; lab = 1'b1; end
+                C2:   begin cab = 1'b1; mb = MB_LIM; add = AD_ACC; sub = SB_YES; lbl = 1'b1; end
+                ICMD: begin cn = 6'd37; mb = MB_LIM; xicm = 1'b1; shid = S14; licm = 1'b1; end
+                CL1:  begin cn = 6'd36; mb = MB_LIM; add = AD_P; pra = PR_TK; sub = SB_YES; cin0 = 1'b1;
+                            lab = 1'b1; end
+                CL2:  begin cab = 1'b1; mb = MB_LIM; add = AD_P; pra = PR_TK; sub = SB_YES; lbl = 1'b1; end
+                CL3:  begin nx = IDLE; cn = 6'd2; mb = MB_LIM; add = AD_P; addc = 1'b1; pra = PR_TK;
+                            lend = 1'b1; end
+                default: begin nx = IDLE; br = BR_IDLE; end
+            endcase
+            ucode = {5'd0, ldlo, lend, licm, lbl, lab, ld, larx, lts, lin, laccs, lacc, lu, cab, pra, sra, swa,
+                     swe, roff, cin0, sub, addc, addk, add, dr, half, FIXED != 0 ? stages(shid) : 4'd0,
+                     shid, xicm, xacc, mb, ma, cn, br, nx};
+        end
+    endfunction
+
+    function [32*CW-1:0] microprogram;    // every control word, evaluated at elaboration
+        input integer n;                  // operations 0 .. n-1
+        integer i;
+        begin
+            microprogram = {(32*CW){1'b0}};
+            for (i = 0; i < n; i = i + 1) microprogram[i*CW +: CW] = ucode(i[4:0]);
+        end
+    endfunction
+    localparam [32*CW-1:0] PROGRAM = microprogram(32);
+    (* rom_style = "block" *) reg [CW-1:0] rom [0:31];
+    integer ri;
+    initial for (ri = 0; ri < 32; ri = ri + 1) rom[ri] = PROGRAM[ri*CW +: CW];
+
+    reg  [CW-1:0] ctl;                    // the control word of the operation in progress
+    wire [2:0]  br   = ctl[F_BR +: 3];
+    wire [1:0]  sel_ma = ctl[F_MA +: 2], sel_add = ctl[F_ADD +: 2], sel_sub = ctl[F_SUB +: 2];
+    wire [2:0]  sel_mb = ctl[F_MB +: 3];
+    wire [1:0]  swa  = ctl[F_SWA +: 2], sra = ctl[F_SRA +: 2], pra = ctl[F_PRA +: 2];
+    wire [3:0]  shid = ctl[F_SHID +: 4];
+
     reg  [1:0] k;                         // B / A term index
+    reg  [3:0] fc;                        // FILL slot
     reg        above, below;              // flags of the last two compares
     reg        tk;                        // I' is taken (conditional integration)
+    reg        pend;                      // a start during FILL
 
     wire [1:0] nb1 = arx_nb[1:0] - 2'd1;  // nb - 1 (nb 1..4)
     wire [1:0] na1 = arx_na[1:0] - 2'd1;
     reg  [4:0] pc_n;
     reg  [1:0] k_n;
     always @* begin
-        pc_n = pc + 5'd1;
+        pc_n = ctl[F_NX +: 5];
         k_n  = 2'd0;
-        case (pc)
-            IDLE: pc_n = start ? U : IDLE;
-            OB:   if (k != nb1) begin pc_n = OB; k_n = k + 2'd1; end
-                  else if (arx_na == 3'd0) pc_n = ARXO;
-            OA:   if (k != na1) begin pc_n = OA; k_n = k + 2'd1; end
-            CL3:  pc_n = IDLE;
+        case (br)
+            BR_IDLE: pc_n = (start | pend) ? U : IDLE;
+            BR_FILL: pc_n = fc == 4'd11 ? IDLE : FILL;
+            BR_B:    if (k != nb1) begin pc_n = OB; k_n = k + 2'd1; end
+                     else pc_n = arx_na == 3'd0 ? ARXO : OA;
+            BR_A:    if (k != na1) begin pc_n = OA; k_n = k + 2'd1; end
+                     else pc_n = ARXO;
             default: ;
         endcase
-        if (rst || init) pc_n = IDLE;
+        if (init) pc_n = FILL;
+        if (rst) pc_n = IDLE;
     end
+    always @(posedge clk) ctl <= rom[pc_n];
 
-    // ---- coefficient RAM (block RAM), read one clk ahead: cq is the word of caddr(pc_n)
+    // ---- coefficient RAM (block RAM), read one clk ahead: cq is the word of the next operation
     reg  [17:0] cmem [0:63];
     reg  [17:0] cq;
     reg  [5:0]  caddr;
+    wire [3:0]  fc_n = init ? 4'd0 : fc + 4'd1;
     always @* begin
-        case (pc_n)
-            U:               caddr = 6'd2;                      // u_gain
-            LDH:             caddr = 6'd9;                      // c4
-            H3:              caddr = 6'd8;
-            H2:              caddr = 6'd7;
-            H1:              caddr = 6'd6;
-            H0:              caddr = 6'd5;                      // c0
-            OB:              caddr = 6'd22 + {4'd0, k_n};       // b_k
-            OA:              caddr = 6'd18 + {4'd0, k_n};       // a_k
-            DLO, DHI:        caddr = 6'd35;                     // ad
-            DKD:             caddr = 6'd33;                     // kd
-            II:              caddr = 6'd31;                     // ki
-            PP:              caddr = 6'd29;                     // kp
-            C1, CL1:         caddr = 6'd37;                     // i_max
-            ICMD, CL3:       caddr = above ? 6'd37 : 6'd36;     // the bound u / I is clamped to
-            default:         caddr = 6'd36;                     // i_min (C2, CL2)
-        endcase
+        caddr = ctl[F_CN +: 6];
+        if (init || br == BR_FILL) caddr = fc_n[3] ? 6'd27 : 6'd28;     // y_init, u_init
+        else if (br == BR_B)       caddr = k != nb1 ? 6'd22 + {4'd0, k_n} : 6'd18;   // b_k+1, a_0
+        else if (br == BR_A)       caddr = 6'd18 + {4'd0, k_n};
+        else if (ctl[F_CAB])       caddr = {5'b10010, above};           // the bound of ICMD / CL3
     end
     always @(posedge clk) begin
         if (we) cmem[addr] <= wdata[17:0];
@@ -159,19 +313,14 @@ module fx_core #(
     reg  signed [17:0] smem [0:15];
     reg  [2:0]  pu;                       // slot of u_h[0]
     reg  [1:0]  py;                       // y_h[0] is slot 8 + py
-    reg  [2:0]  nu;                       // u_h[j] written since init for j < nu (<= 6)
-    reg  [2:0]  ny;                       // y_h[j] for j < ny (<= 4)
     wire [2:0]  ku   = {1'b0, arx_nk} + {1'b0, k};
-    wire [3:0]  s_ra = pc == OB ? {1'b0, pu + ku} : (pc == OA ? {2'b10, py + k} : 4'd12);
+    wire [3:0]  s_ra = sra == SR_U ? {1'b0, pu + ku} : (sra == SR_Y ? {2'b10, py + k} : 4'd12);
     wire signed [17:0] s_rd = smem[s_ra];
-    wire        hist_fresh = pc == OB ? ku < nu : {1'b0, k} < ny;  // else still the init value
-    reg         s_we;
     reg  [3:0]  s_wa;
 
-    // ---- PID states: I (0, the `integ` output), I' (1), D (2, the `d` output); init clears them
+    // ---- PID states: I (the `integ` output), I', D (the `d` output); init clears them
     reg  signed [31:0] integ_n;           // I'
-    reg  [1:0]  p_ra;
-    wire signed [31:0] p_rd = p_ra == 2'd2 ? d : (p_ra == 2'd1 ? integ_n : integ);
+    wire signed [31:0] p_rd = pra == PR_D ? d : ((pra == PR_TK && tk) ? integ_n : integ);
 
     // ---- registers of the update
     reg  [16:0]        u;
@@ -180,105 +329,65 @@ module fx_core #(
     reg  signed [17:0] r, e, dy;
     reg  signed [W-1:0] acc;
 
-    // step 1-2 at start: clamp the code, x = code - code0; the reference to s18
-    wire signed [32:0] top  = (33'sd1 <<< adc_bits) - 33'sd1;
-    wire signed [32:0] hc   = {hall_code[31], hall_code};
-    wire signed [32:0] code = hc < 0 ? 33'sd0 : (hc > top ? top : hc);
-    wire signed [32:0] x    = code - $signed({17'd0, code0});
+    // step 1-2 at start: clamp the code to 0 .. 2^adc_bits - 1, x = code - code0; the reference to s18
+    wire [16:0] top  = ({12'd0, 5'd1} << adc_bits) - 1'b1;   // adc_bits <= 16 (validated)
+    wire        over = |hall_code[30:16] | |(hall_code[15:0] & ~top[15:0]);
+    wire [15:0] code = hall_code[31] ? 16'd0 : (over ? top[15:0] : hall_code[15:0]);
+    wire signed [17:0] x = $signed({2'b0, code}) - $signed({2'b0, code0});
     wire signed [17:0] r_sat;
     fx_sat #(.IW(32), .OW(18)) u_sat_ref (.x(t_ref), .y(r_sat));
 
     // ---- the datapath
     reg  signed [17:0] ma, mb;
     always @* begin
-        case (pc)
-            H3, H2, H1, H0: ma = $signed({1'b0, u});
-            TS:             ma = 18'sd1;
-            default:        ma = $signed(cq);
+        case (sel_ma)
+            MA_U:    ma = $signed({1'b0, u});
+            MA_ONE:  ma = 18'sd1;
+            default: ma = $signed(cq);
         endcase
-        case (pc)
-            U:              mb = xs18;
-            LDH:            mb = 18'sd1;
-            OB:             mb = hist_fresh ? s_rd : u_init;
-            OA:             mb = hist_fresh ? s_rd : y_init;
-            DLO:            mb = $signed({2'b0, p_rd[15:0]});
-            DHI:            mb = {{2{p_rd[31]}}, p_rd[31:16]};
-            DKD:            mb = dy;
-            II, PP:         mb = e;
-            C1, C2, ICMD, CL1, CL2, CL3: mb = 18'sd16384;      // i_lim 2^14
-            default:        mb = s_rd;                         // h
+        case (sel_mb)
+            MB_X:    mb = xs18;
+            MB_DLO:  mb = $signed({2'b0, d[15:0]});
+            MB_DHI:  mb = {{2{d[31]}}, d[31:16]};
+            MB_DY:   mb = dy;
+            MB_E:    mb = e;
+            MB_LIM:  mb = 18'sd16384;                   // i_lim 2^14
+            default: mb = s_rd;
         endcase
     end
     wire signed [35:0]  prod   = ma * mb;
     wire signed [W-1:0] prod_w = {{(W-36){prod[35]}}, prod};
+    wire                clamped = above | below;
+    wire signed [W-1:0] xs = (ctl[F_XACC] || (ctl[F_XICM] && !clamped)) ? acc : prod_w;
 
-    // the shift amount of each operation (constants when FIXED)
-    wire [5:0]  us  = FIXED != 0 ? U_SHIFT : u_shift;
-    wire [24:0] pf  = FIXED != 0 ? POLY_F : poly_f;
-    wire [4:0]  af  = FIXED != 0 ? ARX_F : arx_f;
-    wire [4:0]  kpf = FIXED != 0 ? KP_F : kp_f;
-    wire [4:0]  kif = FIXED != 0 ? KI_F : ki_f;
-    wire [4:0]  kdf = FIXED != 0 ? KD_F : kd_f;
-    function signed [6:0] hs;             // 16 + f_{j+1} - f_j
-        input [4:0] fj1, fj;
-        hs = 7'sd16 + $signed({2'b0, fj1}) - $signed({2'b0, fj});
-    endfunction
-    reg  signed [6:0]  sh;
-    reg  signed [W-1:0] xs;
-    always @* begin
-        xs = prod_w;
-        sh = 7'sd0;
-        case (pc)
-            U:     sh = $signed({1'b0, us});
-            H3:    sh = hs(pf[24:20], pf[19:15]);
-            H2:    sh = hs(pf[19:15], pf[14:10]);
-            H1:    sh = hs(pf[14:10], pf[9:5]);
-            H0:    sh = hs(pf[9:5], pf[4:0]);
-            TS:    sh = $signed({2'b0, pf[4:0]}) - 7'sd12;
-            ARXO:  begin xs = acc; sh = $signed({2'b0, af}); end
-            DLO:   sh = 7'sd16;
-            DR:    begin xs = acc; sh = 7'sd1; end
-            DKD:   sh = $signed({2'b0, kdf}) - 7'sd16;
-            II:    sh = $signed({2'b0, kif}) - 7'sd16;
-            PP:    sh = $signed({2'b0, kpf}) - 7'sd16;
-            IS, UD: xs = acc;
-            ICMD:  begin xs = (above | below) ? prod_w : acc; sh = 7'sd14; end
-            default: ;
-        endcase
-    end
-    wire signed [W-1:0] rs;
-    wire                half = pc != DLO;               // DLO: floor(L / 2^16)
-    wire                negb = pc != DR || !lo_nz;
-    fx_rshr #(.W(W), .SW(7), .LEFT(FIXED == 0 ? 1 : 0)) u_rshr (.x(xs), .s(sh), .half(half), .negb(negb), .y(rs));
+    // the shift amount of the operation (FIXED: its stages come from the ROM)
+    wire signed [6:0] sh = FIXED != 0 ? fixed_amount(shid)
+                                      : amount(shid, u_shift, poly_f, arx_f, kp_f, ki_f, kd_f);
+    wire signed [W:0] t;
+    wire              c;
+    wire signed [W-1:0] y_rshr;           // the rounded shift alone (its increment is folded below)
+    wire              negb = !(ctl[F_DR] && lo_nz);
+    fx_rshr #(.W(W), .SW(7), .LEFT(FIXED == 0 ? 1 : 0), .BIG({25'd0, BIG})) u_rshr (
+        .x(xs), .s(sh), .stg(ctl[F_STG +: 4]), .half(ctl[F_HALF]), .negb(negb), .y(y_rshr), .t(t), .c(c));
 
-    // ADD +- R
+    // Y = ADD +- R, on 2 ADD + t + c (see the header)
+    wire        xneg_sub = sel_sub == SB_XNEG ? xneg : (sel_sub == SB_ODD ? poly_odd & xneg : 1'b1);
+    wire        sub   = sel_sub != SB_NO && xneg_sub;
+    wire        r_on  = !ctl[F_ROFF] && !(ctl[F_ADDC] && !clamped);
+    wire        negc  = sub && !ctl[F_CIN0];  // ADD - R (else ADD + ~R)
     reg  signed [W-1:0] add;
-    reg                 sub, cin, r_on;
     always @* begin
-        add  = {W{1'b0}};
-        sub  = 1'b0;
-        cin  = 1'b0;
-        r_on = 1'b1;
-        case (pc)
-            U:              begin sub = xneg; cin = xneg; end               // |R|
-            H3, H2, H1, H0: add = {{(W-18){cq[17]}}, cq};
-            TS:             begin sub = poly_odd & xneg; cin = poly_odd & xneg; end
-            OB:             if (k != 2'd0) add = acc;
-            OA:             begin add = acc; sub = 1'b1; cin = 1'b1; end
-            DHI:            add = acc;
-            DKD:            begin add = acc; sub = 1'b1; cin = 1'b1; end
-            IS, UD:         add = {{(W-32){p_rd[31]}}, p_rd};
-            PP:             add = acc;
-            C1:             begin add = acc; sub = 1'b1; end                 // acc - p - 1 >= 0: acc > p
-            C2:             begin add = acc; sub = 1'b1; cin = 1'b1; end     // acc - p < 0: acc < p
-            CL1:            begin add = {{(W-32){p_rd[31]}}, p_rd}; sub = 1'b1; end
-            CL2:            begin add = {{(W-32){p_rd[31]}}, p_rd}; sub = 1'b1; cin = 1'b1; end
-            CL3:            begin if (!(above | below)) add = {{(W-32){p_rd[31]}}, p_rd}; r_on = above | below; end
-            default: ;
+        case (sel_add)
+            AD_CQ:   add = {{(W-18){cq[17]}}, cq};
+            AD_ACC:  add = (ctl[F_ADDK] && k == 2'd0) ? {W{1'b0}} : acc;
+            AD_P:    add = (ctl[F_ADDC] && clamped) ? {W{1'b0}} : {{(W-32){p_rd[31]}}, p_rd};
+            default: add = {W{1'b0}};
         endcase
     end
-    wire signed [W-1:0] r_op = r_on ? (sub ? ~rs : rs) : {W{1'b0}};
-    wire signed [W-1:0] y    = add + r_op + {{(W-1){1'b0}}, cin};
+    wire signed [W:0] t_op = r_on ? (sub ? ~t : t) : {(W+1){1'b0}};
+    wire              cy   = r_on && (sub ? negc && !c : c);
+    wire signed [W:0] y2   = {add, negc && r_on} + t_op + {{W{1'b0}}, cy};
+    wire signed [W-1:0] y  = y2[W:1];
 
     // saturations: s18 (h, T^), s18 symmetric for the negated T_s, s32 (PID states)
     wire signed [17:0] y18;
@@ -294,85 +403,71 @@ module fx_core #(
     fx_sat #(.IW(19), .OW(18)) u_sat_dy (.x({y18[17], y18} - {t_hat[17], t_hat}), .y(dy_v));
     wire        take = above ? e[17] : (below ? (!e[17] && e != 18'sd0) : 1'b1);
 
-    // writes of the distributed RAMs
+    // the signal RAM's write
+    wire        s_we = ctl[F_SWE] && (swa != SA_Y || arx_na != 3'd0);
     always @* begin
-        s_we = 1'b0;
-        s_wa = 4'd12;
-        p_ra = 2'd0;
-        case (pc)
-            LDH, H3, H2, H1, H0: s_we = 1'b1;
-            TS:   begin s_we = 1'b1; s_wa = {1'b0, pu - 3'd1}; end
-            ARXO: begin s_we = arx_na != 3'd0; s_wa = {2'b10, py - 2'd1}; end
-            UD, DLO, DHI: p_ra = 2'd2;
-            CL1, CL2, CL3: p_ra = {1'b0, tk};
-            default: ;
+        case (swa)
+            SA_TS:   s_wa = {1'b0, pu - 3'd1};
+            SA_Y:    s_wa = {2'b10, py - 2'd1};
+            SA_FILL: s_wa = fc;
+            default: s_wa = 4'd12;
         endcase
     end
     always @(posedge clk) begin
-        if (s_we) smem[s_wa] <= pc == TS ? ts_v : y18;
+        if (s_we) smem[s_wa] <= swa == SA_TS ? ts_v : y18;
     end
 
-    assign busy = pc != IDLE;
+    assign busy = br != BR_IDLE;
 
     always @(posedge clk) begin
-        pc   <= pc_n;
         k    <= k_n;
+        fc   <= fc_n;
         done <= 1'b0;
         if (rst || init) begin
             pu      <= 3'd0;
             py      <= 2'd0;
-            nu      <= 3'd0;
-            ny      <= 3'd0;
             started <= 1'b0;
             integ   <= 32'sd0;
             integ_n <= 32'sd0;
             d       <= 32'sd0;
+            pend    <= 1'b0;
             if (rst) begin
                 t_s   <= 18'sd0;
                 t_hat <= 18'sd0;
                 i_cmd <= 18'sd0;
             end
         end else begin
-            case (pc)
-                IDLE: if (start) begin
-                    xs18 <= x[17:0];
-                    xneg <= x < 0;
-                    r    <= r_sat;
-                end
-                U:    u <= u_big ? 17'd65536 : y[16:0];
-                DLO:  begin acc <= y; lo_nz <= |prod[15:0]; end
-                OB, OA, DHI, DR, UD, PP: acc <= y;
-                II: acc <= {{(W-32){y32[31]}}, y32};
-                IS: begin acc <= {{(W-32){y32[31]}}, y32}; integ_n <= y32; end
-                TS: begin
-                    t_s <= ts_v;
-                    pu  <= pu - 3'd1;
-                    if (nu != 3'd6) nu <= nu + 3'd1;
-                end
-                ARXO: begin
-                    t_hat   <= y18;
-                    e       <= e_v;
-                    dy      <= started ? dy_v : 18'sd0;
-                    started <= 1'b1;
-                    if (arx_na != 3'd0) begin
-                        py <= py - 2'd1;
-                        if (ny != 3'd4) ny <= ny + 3'd1;
-                    end
-                end
-                DKD:  d <= y32;
-                C1, CL1: above <= !y[W-1];
-                C2, CL2: below <= y[W-1];
-                ICMD: begin i_cmd <= y[17:0]; tk <= take; end
-                CL3: begin
-                    integ <= y32;
-                    done  <= 1'b1;
-                end
-                default: ;
-            endcase
+            if (br == BR_FILL) pend <= pend | start;
+            else if (br == BR_IDLE) pend <= 1'b0;
+            if ((br == BR_IDLE || br == BR_FILL) && start) begin   // the inputs, as `start` samples them
+                xs18 <= x;
+                xneg <= x < 0;
+                r    <= r_sat;
+            end
+            if (ctl[F_LU])    u <= u_big ? 17'd65536 : y[16:0];
+            if (ctl[F_LACC])  acc <= ctl[F_LACCS] ? {{(W-32){y32[31]}}, y32} : y;
+            if (ctl[F_LDLO])  lo_nz <= |prod[15:0];
+            if (ctl[F_LIN])   integ_n <= y32;
+            if (ctl[F_LTS]) begin
+                t_s <= ts_v;
+                pu  <= pu - 3'd1;
+            end
+            if (ctl[F_LARX]) begin
+                t_hat   <= y18;
+                e       <= e_v;
+                dy      <= started ? dy_v : 18'sd0;
+                started <= 1'b1;
+                if (arx_na != 3'd0) py <= py - 2'd1;
+            end
+            if (ctl[F_LD])    d <= y32;
+            if (ctl[F_LAB])   above <= !y[W-1];
+            if (ctl[F_LBL])   below <= y[W-1];
+            if (ctl[F_LICM]) begin i_cmd <= y[17:0]; tk <= take; end
+            if (ctl[F_LEND]) begin integ <= y32; done <= 1'b1; end
         end
     end
 
-    wire unused = &{1'b0, arx_nb[2], wdata[31:18], x[32:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f};
+    wire unused = &{1'b0, arx_nb[2], wdata[31:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f, ctl[CW-1:F_LDLO+1], y_rshr, top[16], y2[0]};
 endmodule
 
 `default_nettype wire

@@ -41,8 +41,6 @@ module fx_regs #(
     output reg  [2:0]  arx_nb,
     output reg  [1:0]  arx_nk,
     output wire [4:0]  arx_f,
-    output reg  [17:0] y_init,
-    output reg  [17:0] u_init,
     output wire [4:0]  kp_f,
     output wire [4:0]  ki_f,
     output wire [4:0]  kd_f,
@@ -171,8 +169,6 @@ module fx_regs #(
                 6'd16: arx_nb   <= wdata[2:0];
                 6'd17: arx_nk   <= wdata[1:0];
                 6'd26: r_arx_f  <= wdata[4:0];
-                6'd27: y_init   <= wdata[17:0];
-                6'd28: u_init   <= wdata[17:0];
                 6'd30: r_kp_f   <= wdata[4:0];
                 6'd32: r_ki_f   <= wdata[4:0];
                 6'd34: r_kd_f   <= wdata[4:0];

@@ -46,6 +46,8 @@ class RtlChain:
         await RisingEdge(self.dut.clk)
         self.dut.init.value = 0
         await RisingEdge(self.dut.clk)
+        while int(self.dut.busy.value):  # the core fills its histories
+            await RisingEdge(self.dut.clk)
 
     async def _update(self, code, ref):
         d = self.dut

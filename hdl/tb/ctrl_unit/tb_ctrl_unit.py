@@ -31,6 +31,9 @@ async def load(dut, p):
     dut.init.value = 1
     await RisingEdge(dut.clk)
     dut.init.value = 0
+    await RisingEdge(dut.clk)
+    while int(dut.busy.value):           # the core fills its histories
+        await RisingEdge(dut.clk)
 
 
 async def update(dut, code, ref):

@@ -16,10 +16,14 @@ OUTS = ("t_s", "t_hat", "i_cmd", "integ", "d")
 LATENCY = 22   # clks per update besides the na + nb ARX products (fx_core's program)
 
 
-async def pulse(dut, name):
-    getattr(dut, name).value = 1
+async def init(dut):
+    """Pulse `init`, then wait out the history fill (`busy`)."""
+    dut.init.value = 1
     await RisingEdge(dut.clk)
-    getattr(dut, name).value = 0
+    dut.init.value = 0
+    await RisingEdge(dut.clk)
+    while int(dut.busy.value):
+        await RisingEdge(dut.clk)
 
 
 async def update(dut, code, ref):
@@ -46,7 +50,7 @@ async def golden_vectors(dut):
     for name, p, rows in golden_cases():
         apply(dut, p)
         await write_words(dut, p)
-        await pulse(dut, "init")
+        await init(dut)
         for (code, ref), want in rows:
             got, clks = await update(dut, code, ref)
             assert got == tuple(want), f"{name} row {n}: RTL {dict(zip(OUTS, got))}, vector {dict(zip(OUTS, want))}"
@@ -70,7 +74,7 @@ async def random_blocks(dut):
         p = random_block(g)
         apply(dut, p)
         await write_words(dut, p)
-        await pulse(dut, "init")
+        await init(dut)
         oracle = fx.PaperAFx(p)
         for _ in range(40):
             code, ref = random_inputs(g, p)
