@@ -25,8 +25,8 @@
 //                  floor((Z + 1 - [Z < 0] [L mod 2^16 = 0]) / 2), the bits of L below 2^16 only
 //                  matter through the borrow of a negative tie (tested on every vector)
 //   DKD    D   = sat32(acc - rshr(kd dy, kd_f - 16))
-//   II, IS I'  = sat32(I + sat32(rshr(ki e, ki_f - 16)))
-//   UD, PP u   = I' + D + rshr(kp e, kp_f - 16)
+//   II, IS I'  = sat32(I + sat32(rshr(ki e, ki_f - 16)))   (the inner sat32 only where it can act)
+//   PP, UD u   = I' + rshr(kp e, kp_f - 16) + D
 //   C1, C2 above = u > i_max 2^14, below = u < i_min 2^14
 //   ICMD   i_cmd = rshr(clamped u, 14)
 //   CL1, CL2, CL3   I = clamp(above ? (e < 0 ? I' : I) : below ? (e > 0 ? I' : I) : I', lo, hi)
@@ -152,6 +152,8 @@ module fx_core #(
         end
     endfunction
     localparam [6:0] BIG = FIXED != 0 ? big_stage(14) : 7'd0;
+    // sat32(rshr(ki e, s)) can act only for s < 3 (|ki e| < 2^34 - 2^17)
+    localparam       SAT_II = FIXED == 0 || fixed_amount(SKI) < 7'sd3;
     function [3:0] stages;                // fixed amount of id as {BIG, 4, 2, 1} enables
         input [3:0] id;
         reg [6:0] a;
@@ -171,7 +173,7 @@ module fx_core #(
     // ---- the program
     localparam [4:0] IDLE = 5'd0, FILL = 5'd1, U = 5'd2, LDH = 5'd3, H3 = 5'd4, H2 = 5'd5, H1 = 5'd6,
                      H0 = 5'd7, TS = 5'd8, OB = 5'd9, OA = 5'd10, ARXO = 5'd11, DLO = 5'd12, DHI = 5'd13,
-                     DR = 5'd14, DKD = 5'd15, II = 5'd16, IS = 5'd17, UD = 5'd18, PP = 5'd19, C1 = 5'd20,
+                     DR = 5'd14, DKD = 5'd15, II = 5'd16, IS = 5'd17, PP = 5'd18, UD = 5'd19, C1 = 5'd20,
                      C2 = 5'd21, ICMD = 5'd22, CL1 = 5'd23, CL2 = 5'd24, CL3 = 5'd25;
     // control word fields
     localparam [2:0] BR_IDLE = 3'd0, BR_NEXT = 3'd1, BR_FILL = 3'd2, BR_B = 3'd3, BR_A = 3'd4;
@@ -182,7 +184,7 @@ module fx_core #(
     localparam [1:0] SB_NO = 2'd0, SB_YES = 2'd1, SB_XNEG = 2'd2, SB_ODD = 2'd3;
     localparam [1:0] SA_H = 2'd0, SA_TS = 2'd1, SA_Y = 2'd2, SA_FILL = 2'd3;   // signal write slot
     localparam [1:0] SR_H = 2'd0, SR_U = 2'd1, SR_Y = 2'd2;                    // signal read slot
-    localparam [1:0] PR_I = 2'd0, PR_D = 2'd1, PR_TK = 2'd2;                   // PID state read
+    localparam [1:0] PR_I = 2'd0, PR_D = 2'd1, PR_TK = 2'd2, PR_IN = 2'd3;     // PID state read
     localparam integer CW = 64;
     localparam integer F_NX = 0, F_BR = 5, F_CN = 8, F_MA = 14, F_MB = 16, F_XACC = 19, F_XICM = 20,
                        F_SHID = 21, F_STG = 25, F_HALF = 29, F_DR = 30, F_ADD = 31, F_ADDK = 33,
@@ -225,10 +227,10 @@ module fx_core #(
                 DHI:  begin mb = MB_DHI; pra = PR_D; add = AD_ACC; lacc = 1'b1; end
                 DR:   begin cn = 6'd33; xacc = 1'b1; shid = S1; dr = 1'b1; lacc = 1'b1; end
                 DKD:  begin cn = 6'd31; mb = MB_DY; shid = SKD; add = AD_ACC; sub = SB_YES; ld = 1'b1; end
-                II:   begin mb = MB_E; shid = SKI; lacc = 1'b1; laccs = 1'b1; end
-                IS:   begin xacc = 1'b1; add = AD_P; lacc = 1'b1; laccs = 1'b1; lin = 1'b1; end
-                UD:   begin cn = 6'd29; xacc = 1'b1; add = AD_P; pra = PR_D; lacc = 1'b1; end
-                PP:   begin cn = 6'd37; mb = MB_E; shid = SKP; add = AD_ACC; lacc = 1'b1; end
+                II:   begin mb = MB_E; shid = SKI; lacc = 1'b1; laccs = SAT_II; end
+                IS:   begin cn = 6'd29; xacc = 1'b1; add = AD_P; lin = 1'b1; end
+                PP:   begin mb = MB_E; shid = SKP; add = AD_P; pra = PR_IN; lacc = 1'b1; end
+                UD:   begin cn = 6'd37; xacc = 1'b1; add = AD_P; pra = PR_D; lacc = 1'b1; end
                 C1:   begin cn = 6'd36; mb = MB_LIM; add = AD_ACC; sub = SB_YES; cin0 = 1'b1; lab = 1'b1; end
                 C2:   begin cab = 1'b1; mb = MB_LIM; add = AD_ACC; sub = SB_YES; lbl = 1'b1; end
                 ICMD: begin cn = 6'd37; mb = MB_LIM; xicm = 1'b1; shid = S14; licm = 1'b1; end
@@ -320,7 +322,7 @@ module fx_core #(
 
     // ---- PID states: I (the `integ` output), I', D (the `d` output); init clears them
     reg  signed [31:0] integ_n;           // I'
-    wire signed [31:0] p_rd = pra == PR_D ? d : ((pra == PR_TK && tk) ? integ_n : integ);
+    wire signed [31:0] p_rd = pra == PR_D ? d : ((pra == PR_IN || (pra == PR_TK && tk)) ? integ_n : integ);
 
     // ---- registers of the update
     reg  [16:0]        u;
@@ -445,7 +447,7 @@ module fx_core #(
                 r    <= r_sat;
             end
             if (ctl[F_LU])    u <= u_big ? 17'd65536 : y[16:0];
-            if (ctl[F_LACC])  acc <= ctl[F_LACCS] ? {{(W-32){y32[31]}}, y32} : y;
+            if (ctl[F_LACC])  acc <= (SAT_II && ctl[F_LACCS]) ? {{(W-32){y32[31]}}, y32} : y;
             if (ctl[F_LDLO])  lo_nz <= |prod[15:0];
             if (ctl[F_LIN])   integ_n <= y32;
             if (ctl[F_LTS]) begin
