@@ -93,7 +93,10 @@ module fx_core #(
     output reg                done,
     output wire               busy
 );
-    localparam integer W = FIXED != 0 ? 40 : 56;
+    localparam integer W = FIXED != 0 ? 38 : 56;
+    // the shifter's width: on the fixed build every value it shifts fits 36 bits (products and u
+    // < 2^35) but the ARX sum at ARXO, which past 36 bits only means that T^ saturates (`ovf`)
+    localparam integer WS = FIXED != 0 ? 36 : W;
 
     // ---- shift amounts, by id (the ROM holds the id; FIXED: also the stages of its constant)
     localparam [3:0] S0 = 4'd0, SU = 4'd1, SH3 = 4'd2, SH2 = 4'd3, SH1 = 4'd4, SH0 = 4'd5, STS = 4'd6,
@@ -360,16 +363,20 @@ module fx_core #(
     wire signed [35:0]  prod   = ma * mb;
     wire signed [W-1:0] prod_w = {{(W-36){prod[35]}}, prod};
     wire                clamped = above | below;
-    wire signed [W-1:0] xs = (ctl[F_XACC] || (ctl[F_XICM] && !clamped)) ? acc : prod_w;
+    wire                xacc = ctl[F_XACC] || (ctl[F_XICM] && !clamped);
+    wire signed [WS-1:0] xs = xacc ? acc[WS-1:0] : prod_w[WS-1:0];
+    wire                xs_sign = xacc ? acc[W-1] : prod[35];
+    wire [W-WS:0]       acc_top = acc[W-1:WS-1];
+    wire                ovf = xacc && !(&acc_top || !(|acc_top));
 
     // the shift amount of the operation (FIXED: its stages come from the ROM)
     wire signed [6:0] sh = FIXED != 0 ? fixed_amount(shid)
                                       : amount(shid, u_shift, poly_f, arx_f, kp_f, ki_f, kd_f);
-    wire signed [W:0] t;
+    wire signed [WS:0] t;
     wire              c;
-    wire signed [W-1:0] y_rshr;           // the rounded shift alone (its increment is folded below)
+    wire signed [WS-1:0] y_rshr;           // the rounded shift alone (its increment is folded below)
     wire              negb = !(ctl[F_DR] && lo_nz);
-    fx_rshr #(.W(W), .SW(7), .LEFT(FIXED == 0 ? 1 : 0), .BIG({25'd0, BIG})) u_rshr (
+    fx_rshr #(.W(WS), .SW(7), .LEFT(FIXED == 0 ? 1 : 0), .BIG({25'd0, BIG})) u_rshr (
         .x(xs), .s(sh), .stg(ctl[F_STG +: 4]), .half(ctl[F_HALF]), .negb(negb), .y(y_rshr), .t(t), .c(c));
 
     // Y = ADD +- R, on 2 ADD + t + c (see the header)
@@ -386,7 +393,8 @@ module fx_core #(
             default: add = {W{1'b0}};
         endcase
     end
-    wire signed [W:0] t_op = r_on ? (sub ? ~t : t) : {(W+1){1'b0}};
+    wire signed [W:0] t_w  = {{(W-WS+1){xs_sign}}, t[WS-1:0]};
+    wire signed [W:0] t_op = r_on ? (sub ? ~t_w : t_w) : {(W+1){1'b0}};
     wire              cy   = r_on && (sub ? negc && !c : c);
     wire signed [W:0] y2   = {add, negc && r_on} + t_op + {{W{1'b0}}, cy};
     wire signed [W-1:0] y  = y2[W:1];
@@ -394,7 +402,9 @@ module fx_core #(
     // saturations: s18 (h, T^), s18 symmetric for the negated T_s, s32 (PID states)
     wire signed [17:0] y18;
     wire signed [31:0] y32;
-    fx_sat #(.IW(W), .OW(18)) u_sat18 (.x(y), .y(y18));
+    // (ovf flips a bit below the sign: the saturation then acts, by the sign, which is the sum's)
+    wire signed [W-1:0] y_s = {y[W-1], y[W-2] ^ ovf, y[W-3:0]};
+    fx_sat #(.IW(W), .OW(18)) u_sat18 (.x(y_s), .y(y18));
     fx_sat #(.IW(W), .OW(32)) u_sat32 (.x(y), .y(y32));
     wire signed [17:0] ts_v = (sub && y18 == -18'sd131072) ? -18'sd131071 : y18;
     wire        u_big = |y[W-1:17] | (y[16] & |y[15:0]);        // y > 65536 (y >= 0 here)
@@ -469,7 +479,7 @@ module fx_core #(
         end
     end
 
-    wire unused = &{1'b0, arx_nb[2], wdata[31:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f, ctl[CW-1:F_LDLO+1], y_rshr, top[16], y2[0]};
+    wire unused = &{1'b0, arx_nb[2], wdata[31:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f, ctl[CW-1:F_LDLO+1], y_rshr, top[16], y2[0], t[WS]};
 endmodule
 
 `default_nettype wire
