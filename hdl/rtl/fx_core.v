@@ -361,10 +361,10 @@ module fx_core #(
         endcase
     end
     wire signed [35:0]  prod   = ma * mb;
-    wire signed [W-1:0] prod_w = {{(W-36){prod[35]}}, prod};
+    wire signed [WS-1:0] prod_s = {{(WS-35){prod[35]}}, prod[34:0]};
     wire                clamped = above | below;
     wire                xacc = ctl[F_XACC] || (ctl[F_XICM] && !clamped);
-    wire signed [WS-1:0] xs = xacc ? acc[WS-1:0] : prod_w[WS-1:0];
+    wire signed [WS-1:0] xs = xacc ? acc[WS-1:0] : prod_s;
     wire                xs_sign = xacc ? acc[W-1] : prod[35];
     wire [W-WS:0]       acc_top = acc[W-1:WS-1];
     wire                ovf = xacc && !(&acc_top || !(|acc_top));
