@@ -14,6 +14,19 @@ from mract.vectors import format as vformat
 
 VECTORS = ROOT / "vectors" / "paper-a.txt"
 PACKED = {"poly_c": 18, "poly_f": 5, "arx_a": 18, "arx_b": 18}
+# the fraction counts the board build synthesizes (fx_core / fx_regs FIXED defaults)
+FIXED_FORMATS = {"u_shift": 11, "poly_f": [13, 13, 11, 11, 12], "arx_f": 17, "kp_f": 18, "ki_f": 20, "kd_f": 30}
+
+
+def at_fixed_formats(p: fx.PaperAParams) -> fx.PaperAParams:
+    """The block with the board build's fraction counts."""
+    for name, v in FIXED_FORMATS.items():
+        setattr(p, name, list(v) if isinstance(v, list) else v)
+    return p
+
+
+def fits_fixed(p: fx.PaperAParams) -> bool:
+    return all(getattr(p, k) == v for k, v in FIXED_FORMATS.items())
 
 
 def pack(values, width: int) -> int:

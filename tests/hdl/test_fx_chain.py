@@ -12,8 +12,19 @@ def test_fx_core_bit_exact_with_latency_at_most_32_clks():
     sim.run("fx_core", sim.MODULES["fx_core"], "fx_core.tb_fx_core")
 
 
+def test_fx_core_board_build_bit_exact():
+    """FIXED = 1 (constant shifts, four-stage 36-bit shifter, 38-bit datapath) at its formats."""
+    sim.run("fx_core", sim.MODULES["fx_core"], "fx_core.tb_fx_core", parameters={"FIXED": 1})
+
+
 def test_fx_rshr_matches_oracle_over_every_shift():
-    sim.run("fx_rshr", sim.MODULES["fx_rshr"], "fx_rshr.tb_fx_rshr")
+    sim.run("fx_rshr", sim.MODULES["fx_rshr"], "fx_rshr.tb_fx_rshr",
+            testcase=["rshr_random", "rshr_split_modes"])
+
+
+def test_fx_rshr_four_stages_as_the_board_build_uses_them():
+    sim.run("fx_rshr", sim.MODULES["fx_rshr"], "fx_rshr.tb_fx_rshr",
+            parameters={"W": 36, "LEFT": 0, "BIG": 10}, testcase="rshr_four_stages")
 
 
 @pytest.mark.parametrize("iw, ow, n", [(56, 18, 10000), (56, 32, 2000), (56, 40, 2000), (19, 18, 2000)])

@@ -6,11 +6,8 @@ import cocotb
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import n_random, rng, start
-from fxparams import golden_cases, random_block, random_inputs, words
+from fxparams import at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, words
 from mract.control import fixed_point as fx
-
-# the synthesized formats (fx_regs defaults)
-FIXED = {"u_shift": 11, "poly_f": [13, 13, 11, 11, 12], "arx_f": 17, "kp_f": 18, "ki_f": 20, "kd_f": 30}
 
 
 async def settle(dut):
@@ -47,10 +44,6 @@ async def update(dut, code, ref):
     v = (dut.t_s.value.to_signed(), dut.t_hat.value.to_signed(), dut.i_cmd.value.to_signed())
     await RisingEdge(dut.clk)
     return v
-
-
-def fits_fixed(p) -> bool:
-    return all(getattr(p, k) == v for k, v in FIXED.items())
 
 
 @cocotb.test()
@@ -90,8 +83,7 @@ async def validation_codes_of_every_vector_block(dut):
     for k in range(n_random(300)):                 # single-field corruptions of a valid block
         p = random_block(g)
         if fixed:
-            for fname, v in FIXED.items():
-                setattr(p, fname, list(v) if isinstance(v, list) else v)
+            at_fixed_formats(p)
         w = words(p)
         i = g.randrange(len(w))
         w[i] = g.choice([g.randint(-(1 << 31), (1 << 31) - 1), w[i] + g.choice([-1, 1]) * g.randint(1, 40)])
@@ -126,8 +118,7 @@ async def random_blocks_at_the_built_formats(dut):
     while k < n_random(2000):
         p = random_block(g)
         if fixed:
-            for name, v in FIXED.items():
-                setattr(p, name, list(v) if isinstance(v, list) else v)
+            at_fixed_formats(p)
         await load(dut, p)
         oracle = fx.PaperAFx(p)
         for _ in range(50):
@@ -136,3 +127,31 @@ async def random_blocks_at_the_built_formats(dut):
             got = await update(dut, code, ref)
             assert got == want, f"block {p.to_dict()} step {k}: in {(code, ref)}: RTL {got}, oracle {want}"
             k += 1
+
+
+@cocotb.test()
+async def arx_sums_at_the_extremes(dut):
+    """ARX sums up to 8 (2^17 - 1)^2 ~ 2^37 of either sign (the fixed build's shifter is 36 bits wide
+    and saturates T^ from the sum's own sign beyond that), with the PID at its extremes too."""
+    fixed = int(dut.FIXED_FORMATS.value) != 0
+    g = rng(f"ctrl_unit_extremes{int(fixed)}")
+    dut.we.value = dut.start.value = dut.init.value = 0
+    await start(dut)
+    for sign in (1, -1, 1, -1):
+        p = random_block(g)
+        if fixed:
+            at_fixed_formats(p)
+        m = fx.M18
+        p.arx_na, p.arx_nb, p.arx_nk = 4, 4, 0
+        p.arx_b, p.arx_a = [sign * m] * 4, [-sign * m] * 4
+        p.u_init, p.y_init = m, m
+        p.poly_c = [sign * m] * 5
+        p.kp, p.ki, p.kd, p.ad = m, m, m, m
+        assert fx.validate_paper_a(p)[0] == fx.OK
+        await load(dut, p)
+        oracle = fx.PaperAFx(p)
+        for _ in range(30):
+            code, ref = random_inputs(g, p)
+            want = oracle.step(code, ref)
+            got = await update(dut, code, ref)
+            assert got == want, f"block {p.to_dict()}: in {(code, ref)}: RTL {got}, oracle {want}"

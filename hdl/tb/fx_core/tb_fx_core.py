@@ -9,7 +9,7 @@ from cocotb.simtime import get_sim_time
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import CLK_NS, n_random, rng, start
-from fxparams import apply, golden_cases, random_block, random_inputs, write_words
+from fxparams import apply, at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, write_words
 from mract.control import fixed_point as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd", "integ", "d")
@@ -46,8 +46,11 @@ async def update(dut, code, ref):
 async def golden_vectors(dut):
     dut.start.value = dut.init.value = dut.we.value = 0
     await start(dut)
+    fixed = int(dut.FIXED.value) != 0       # the board build: only blocks at its formats apply
     n, latency = 0, {}
     for name, p, rows in golden_cases():
+        if fixed and not fits_fixed(p):
+            continue
         apply(dut, p)
         await write_words(dut, p)
         await init(dut)
@@ -56,7 +59,7 @@ async def golden_vectors(dut):
             assert got == tuple(want), f"{name} row {n}: RTL {dict(zip(OUTS, got))}, vector {dict(zip(OUTS, want))}"
             latency.setdefault((p.arx_na, p.arx_nb), set()).add(clks)
             n += 1
-    assert n > 3000
+    assert n > (1000 if fixed else 3000)
     for (na, nb), clks in latency.items():
         assert clks == {LATENCY + na + nb}, (na, nb, clks)
     out = os.environ.get("MRACT_HDL_LATENCY_JSON")
@@ -66,12 +69,15 @@ async def golden_vectors(dut):
 
 @cocotb.test()
 async def random_blocks(dut):
-    g = rng("fx_core")
+    g = rng(f"fx_core{int(dut.FIXED.value)}")
     dut.start.value = dut.init.value = dut.we.value = 0
     await start(dut)
     total, k = n_random(10000), 0
+    fixed = int(dut.FIXED.value) != 0
     while k < total:
         p = random_block(g)
+        if fixed:
+            at_fixed_formats(p)
         apply(dut, p)
         await write_words(dut, p)
         await init(dut)
