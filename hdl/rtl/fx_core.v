@@ -188,13 +188,14 @@ module fx_core #(
     localparam [1:0] SA_H = 2'd0, SA_TS = 2'd1, SA_Y = 2'd2, SA_FILL = 2'd3;   // signal write slot
     localparam [1:0] SR_H = 2'd0, SR_U = 2'd1, SR_Y = 2'd2;                    // signal read slot
     localparam [1:0] PR_I = 2'd0, PR_D = 2'd1, PR_TK = 2'd2, PR_IN = 2'd3;     // PID state read
-    localparam integer CW = 64;
-    localparam integer F_NX = 0, F_BR = 5, F_CN = 8, F_MA = 14, F_MB = 16, F_XACC = 19, F_XICM = 20,
-                       F_SHID = 21, F_STG = 25, F_HALF = 29, F_DR = 30, F_ADD = 31, F_ADDK = 33,
-                       F_ADDC = 34, F_SUB = 35, F_CIN0 = 37, F_ROFF = 38, F_SWE = 39, F_SWA = 40,
-                       F_SRA = 42, F_PRA = 44, F_CAB = 46, F_LU = 47, F_LACC = 48, F_LACCS = 49,
-                       F_LIN = 50, F_LTS = 51, F_LARX = 52, F_LD = 53, F_LAB = 54, F_LBL = 55,
-                       F_LICM = 56, F_LEND = 57, F_LDLO = 58;
+    // the word holds the B operand and the addend as one-hot selects (an AND-OR per bit)
+    localparam integer CW = 72;
+    localparam integer F_NX = 0, F_BR = 5, F_CN = 8, F_MA = 14, F_MBH = 16, F_XACC = 23, F_XICM = 24,
+                       F_SHID = 25, F_STG = 29, F_HALF = 33, F_DR = 34, F_ADH = 35, F_ATK = 40,
+                       F_ADDK = 41, F_ADDC = 42, F_SUB = 43, F_CIN0 = 45, F_ROFF = 46, F_SWE = 47,
+                       F_SWA = 48, F_SRA = 50, F_CAB = 52, F_LU = 53, F_LACC = 54, F_LACCS = 55,
+                       F_LIN = 56, F_LTS = 57, F_LARX = 58, F_LD = 59, F_LAB = 60, F_LBL = 61,
+                       F_LICM = 62, F_LEND = 63, F_LDLO = 64;
 
     function [CW-1:0] ucode;              // the control word of operation `op`
         input [4:0] op;
@@ -202,6 +203,9 @@ module fx_core #(
         reg [2:0] br, mb;
         reg [5:0] cn;
         reg [1:0] ma, add, sub, swa, sra, pra;
+        reg [6:0] mbh;
+        reg [4:0] adh;
+        reg       atk;
         reg [3:0] shid;
         reg xacc, xicm, half, dr, addk, addc, cin0, roff, swe, cab;
         reg lu, lacc, laccs, lin, lts, larx, ld, lab, lbl, licm, lend, ldlo;
@@ -244,9 +248,13 @@ module fx_core #(
                             lend = 1'b1; end
                 default: begin nx = IDLE; br = BR_IDLE; end
             endcase
-            ucode = {5'd0, ldlo, lend, licm, lbl, lab, ld, larx, lts, lin, laccs, lacc, lu, cab, pra, sra, swa,
-                     swe, roff, cin0, sub, addc, addk, add, dr, half, FIXED != 0 ? stages(shid) : 4'd0,
-                     shid, xicm, xacc, mb, ma, cn, br, nx};
+            mbh = 7'd1 << mb;
+            adh = {add == AD_P && pra == PR_D, add == AD_P && pra == PR_IN, add == AD_P && pra == PR_I,
+                   add == AD_ACC, add == AD_CQ};
+            atk = add == AD_P && pra == PR_TK;
+            ucode = {7'd0, ldlo, lend, licm, lbl, lab, ld, larx, lts, lin, laccs, lacc, lu, cab, sra, swa,
+                     swe, roff, cin0, sub, addc, addk, atk, adh, dr, half, FIXED != 0 ? stages(shid) : 4'd0,
+                     shid, xicm, xacc, mbh, ma, cn, br, nx};
         end
     endfunction
 
@@ -265,9 +273,10 @@ module fx_core #(
 
     reg  [CW-1:0] ctl;                    // the control word of the operation in progress
     wire [2:0]  br   = ctl[F_BR +: 3];
-    wire [1:0]  sel_ma = ctl[F_MA +: 2], sel_add = ctl[F_ADD +: 2], sel_sub = ctl[F_SUB +: 2];
-    wire [2:0]  sel_mb = ctl[F_MB +: 3];
-    wire [1:0]  swa  = ctl[F_SWA +: 2], sra = ctl[F_SRA +: 2], pra = ctl[F_PRA +: 2];
+    wire [1:0]  sel_ma = ctl[F_MA +: 2], sel_sub = ctl[F_SUB +: 2];
+    wire [6:0]  mbh  = ctl[F_MBH +: 7];
+    wire [4:0]  adh  = ctl[F_ADH +: 5];
+    wire [1:0]  swa  = ctl[F_SWA +: 2], sra = ctl[F_SRA +: 2];
     wire [3:0]  shid = ctl[F_SHID +: 4];
 
     reg  [1:0] k;                         // B / A term index
@@ -283,11 +292,13 @@ module fx_core #(
     always @* begin
         pc_n = ctl[F_NX +: 5];
         k_n  = 2'd0;
+        // (if, not ?:, so that a simulation with a block not yet written takes a branch)
         case (br)
-            BR_IDLE: pc_n = (start | pend) ? U : IDLE;
-            BR_FILL: pc_n = fc == 4'd11 ? IDLE : FILL;
+            BR_IDLE: if (start | pend) pc_n = U; else pc_n = IDLE;
+            BR_FILL: if (fc == 4'd11) pc_n = IDLE; else pc_n = FILL;
             BR_B:    if (k != nb1) begin pc_n = OB; k_n = k + 2'd1; end
-                     else pc_n = arx_na == 3'd0 ? ARXO : OA;
+                     else if (arx_na == 3'd0) pc_n = ARXO;
+                     else pc_n = OA;
             BR_A:    if (k != na1) begin pc_n = OA; k_n = k + 2'd1; end
                      else pc_n = ARXO;
             default: ;
@@ -325,7 +336,6 @@ module fx_core #(
 
     // ---- PID states: I (the `integ` output), I', D (the `d` output); init clears them
     reg  signed [31:0] integ_n;           // I'
-    wire signed [31:0] p_rd = pra == PR_D ? d : ((pra == PR_IN || (pra == PR_TK && tk)) ? integ_n : integ);
 
     // ---- registers of the update
     reg  [16:0]        u;
@@ -350,15 +360,9 @@ module fx_core #(
             MA_ONE:  ma = 18'sd1;
             default: ma = $signed(cq);
         endcase
-        case (sel_mb)
-            MB_X:    mb = xs18;
-            MB_DLO:  mb = $signed({2'b0, d[15:0]});
-            MB_DHI:  mb = {{2{d[31]}}, d[31:16]};
-            MB_DY:   mb = dy;
-            MB_E:    mb = e;
-            MB_LIM:  mb = 18'sd16384;                   // i_lim 2^14
-            default: mb = s_rd;
-        endcase
+        mb = ({18{mbh[MB_S]}} & s_rd) | ({18{mbh[MB_X]}} & xs18) | ({18{mbh[MB_DLO]}} & {2'b0, d[15:0]})
+             | ({18{mbh[MB_DHI]}} & {{2{d[31]}}, d[31:16]}) | ({18{mbh[MB_DY]}} & dy) | ({18{mbh[MB_E]}} & e)
+             | {3'd0, mbh[MB_LIM], 14'd0};               // i_lim 2^14
     end
     wire signed [35:0]  prod   = ma * mb;
     wire signed [WS-1:0] prod_s = {{(WS-35){prod[35]}}, prod[34:0]};
@@ -384,15 +388,16 @@ module fx_core #(
     wire        sub   = sel_sub != SB_NO && xneg_sub;
     wire        r_on  = !ctl[F_ROFF] && !(ctl[F_ADDC] && !clamped);
     wire        negc  = sub && !ctl[F_CIN0];  // ADD - R (else ADD + ~R)
-    reg  signed [W-1:0] add;
-    always @* begin
-        case (sel_add)
-            AD_CQ:   add = {{(W-18){cq[17]}}, cq};
-            AD_ACC:  add = (ctl[F_ADDK] && k == 2'd0) ? {W{1'b0}} : acc;
-            AD_P:    add = (ctl[F_ADDC] && clamped) ? {W{1'b0}} : {{(W-32){p_rd[31]}}, p_rd};
-            default: add = {W{1'b0}};
-        endcase
-    end
+    // the addend: coefficient, acc (not for the first B term), or a PID state (I or I' by tk at
+    // CL1-CL3; none at CL3 when the command was clamped)
+    wire        p_on  = !(ctl[F_ADDC] && clamped);
+    wire        a_acc = adh[1] && !(ctl[F_ADDK] && k == 2'd0);
+    wire        a_i   = p_on && (adh[2] || (ctl[F_ATK] && !tk));
+    wire        a_in  = p_on && (adh[3] || (ctl[F_ATK] && tk));
+    wire        a_d   = p_on && adh[4];
+    wire signed [W-1:0] add = ({W{adh[0]}} & {{(W-18){cq[17]}}, cq}) | ({W{a_acc}} & acc)
+                            | ({W{a_i}} & {{(W-32){integ[31]}}, integ}) | ({W{a_in}} & {{(W-32){integ_n[31]}}, integ_n})
+                            | ({W{a_d}} & {{(W-32){d[31]}}, d});
     wire signed [W:0] t_w  = {{(W-WS+1){xs_sign}}, t[WS-1:0]};
     wire signed [W:0] t_op = r_on ? (sub ? ~t_w : t_w) : {(W+1){1'b0}};
     wire              cy   = r_on && (sub ? negc && !c : c);

@@ -68,32 +68,17 @@ module fx_regs #(
     wire [1:0] chk;
     generate
         if (CHECK != 0) begin : checked
-            fx_check u_check (.addr(addr), .wdata(wdata), .bad(chk));
+            fx_check #(.FIXED_FORMATS(FIXED_FORMATS), .U_SHIFT(U_SHIFT), .POLY_F(POLY_F), .ARX_F(ARX_F),
+                       .KP_F(KP_F), .KI_F(KI_F), .KD_F(KD_F)) u_check (.addr(addr), .wdata(wdata), .bad(chk));
         end else begin : unchecked
             assign chk = OK;
         end
     endgenerate
-    // with fixed formats a fraction count other than the built one is a format error too
-    reg        fmt_mismatch;
-    always @* begin
-        case (addr)
-            6'd3:  fmt_mismatch = wdata != {26'd0, U_SHIFT};
-            6'd10: fmt_mismatch = wdata != {27'd0, POLY_F[4:0]};
-            6'd11: fmt_mismatch = wdata != {27'd0, POLY_F[9:5]};
-            6'd12: fmt_mismatch = wdata != {27'd0, POLY_F[14:10]};
-            6'd13: fmt_mismatch = wdata != {27'd0, POLY_F[19:15]};
-            6'd14: fmt_mismatch = wdata != {27'd0, POLY_F[24:20]};
-            6'd26: fmt_mismatch = wdata != {27'd0, ARX_F};
-            6'd30: fmt_mismatch = wdata != {27'd0, KP_F};
-            6'd32: fmt_mismatch = wdata != {27'd0, KI_F};
-            6'd34: fmt_mismatch = wdata != {27'd0, KD_F};
-            default: fmt_mismatch = 1'b0;
-        endcase
-    end
-    wire [1:0] flag = (chk == OK && fixed && fmt_mismatch) ? FORMAT : chk;
+    wire [1:0] flag = chk;
 
     // The flags live in a 64 x 2 distributed RAM at the field's place in validate_paper_a's
-    // order (pos: c_j and f_j interleaved, a_j and b_j interleaved), and a scanner walks them
+    // order (pos: c_j and f_j interleaved; a_j and b_j are interleaved there too, but all of
+    // them are range errors, so their order does not change the code), and a scanner walks them
     // in that order: `status` is the code of the first bad field, or E_LIMITS, or 0, and
     // `status_valid` rises when a whole walk (39 clks) has passed since the last write. After
     // reset a first walk of 64 clks marks every field E_RANGE (not written yet); writes wait
@@ -102,8 +87,6 @@ module fx_regs #(
         input [5:0] k;
         if (k >= 6'd5 && k <= 6'd9)        pos = {k[4:0], 1'b0} - 6'd5;     // c_j -> 5 + 2j
         else if (k >= 6'd10 && k <= 6'd14) pos = {k[4:0], 1'b0} - 6'd14;    // f_j -> 6 + 2j
-        else if (k >= 6'd18 && k <= 6'd21) pos = {k[4:0], 1'b0} - 6'd18;    // a_j -> 18 + 2j
-        else if (k >= 6'd22 && k <= 6'd25) pos = {k[4:0], 1'b0} - 6'd25;    // b_j -> 19 + 2j
         else                               pos = k;
     endfunction
 
@@ -122,9 +105,12 @@ module fx_regs #(
         input [1:0] fl;
         code_of = fl == RANGE ? E_RANGE : (fl == FORMAT ? E_FORMAT : E_ORDER);
     endfunction
-    wire [16:0] top_code = ({12'd0, 5'd1} << adc_bits) - 1'b1;    // 2^adc_bits - 1 (adc_bits <= 16 once valid)
-    wire        bad_here = f_rd != OK || (q == 6'd1 && {1'b0, code0} > top_code);
+    // code0 <= 2^adc_bits - 1 (fx_core clamps the Hall code with the same mask)
+    wire [16:0] top_code = ({12'd0, 5'd1} << adc_bits) - 1'b1;    // adc_bits <= 16 once valid
+    wire        bad_here = f_rd != OK || (q == 6'd1 && |(code0 & ~top_code[15:0]));
 
+    // i_min >= i_max as the sign of one subtraction (yosys maps the signed compare much larger)
+    wire [18:0] lim_d = {i_min[17], i_min} - {i_max[17], i_max};
     always @(posedge clk) begin
         if (rst) begin
             q            <= 6'd0;
@@ -146,7 +132,7 @@ module fx_regs #(
                 code  <= code_of(f_rd == OK ? RANGE : f_rd);
             end
         end else begin                    // the walk is complete: publish and walk again
-            status       <= found ? code : ($signed(i_min) >= $signed(i_max) ? E_LIMITS : 8'sd0);
+            status       <= found ? code : (!lim_d[18] ? E_LIMITS : 8'sd0);
             status_valid <= 1'b1;
             q            <= 6'd0;
             found        <= 1'b0;
@@ -179,7 +165,7 @@ module fx_regs #(
         end
     end
 
-    wire unused = &{1'b0, wdata[31:18]};
+    wire unused = &{1'b0, wdata[31:18], top_code[16]};
 endmodule
 
 `default_nettype wire
