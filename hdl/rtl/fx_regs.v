@@ -165,7 +165,7 @@ module fx_regs #(
         end
     end
 
-    wire unused = &{1'b0, wdata[31:18], top_code[16]};
+    wire unused = &{1'b0, wdata[31:18], top_code[16], lim_d[17:0]};
 endmodule
 
 `default_nettype wire
