@@ -185,15 +185,16 @@ module fx_core #(
                      MB_LIM = 3'd6;
     localparam [1:0] AD_0 = 2'd0, AD_CQ = 2'd1, AD_ACC = 2'd2, AD_P = 2'd3;
     localparam [1:0] SB_NO = 2'd0, SB_YES = 2'd1, SB_XNEG = 2'd2, SB_ODD = 2'd3;
-    localparam [1:0] SA_H = 2'd0, SA_TS = 2'd1, SA_Y = 2'd2, SA_FILL = 2'd3;   // signal write slot
-    localparam [1:0] SR_H = 2'd0, SR_U = 2'd1, SR_Y = 2'd2;                    // signal read slot
+    // the signal RAM's slot: h (the input ring's spare slot pu - 1, where T_s goes), u_h[nk + k],
+    // y_h[k], the output ring's next slot, a FILL slot
+    localparam [2:0] SL_H = 3'd0, SL_U = 3'd1, SL_Y = 3'd2, SL_YW = 3'd3, SL_FILL = 3'd4;
     localparam [1:0] PR_I = 2'd0, PR_D = 2'd1, PR_TK = 2'd2, PR_IN = 2'd3;     // PID state read
     // the word holds the B operand and the addend as one-hot selects (an AND-OR per bit)
     localparam integer CW = 72;
     localparam integer F_NX = 0, F_BR = 5, F_CN = 8, F_MA = 14, F_MBH = 16, F_XACC = 23, F_XICM = 24,
                        F_SHID = 25, F_STG = 29, F_HALF = 33, F_DR = 34, F_ADH = 35, F_ATK = 40,
                        F_ADDK = 41, F_ADDC = 42, F_SUB = 43, F_CIN0 = 45, F_ROFF = 46, F_SWE = 47,
-                       F_SWA = 48, F_SRA = 50, F_CAB = 52, F_LU = 53, F_LACC = 54, F_LACCS = 55,
+                       F_SL = 48, F_CAB = 52, F_LU = 53, F_LACC = 54, F_LACCS = 55,
                        F_LIN = 56, F_LTS = 57, F_LARX = 58, F_LD = 59, F_LAB = 60, F_LBL = 61,
                        F_LICM = 62, F_LEND = 63, F_LDLO = 64;
 
@@ -202,7 +203,8 @@ module fx_core #(
         reg [4:0] nx;
         reg [2:0] br, mb;
         reg [5:0] cn;
-        reg [1:0] ma, add, sub, swa, sra, pra;
+        reg [1:0] ma, add, sub, pra;
+        reg [2:0] sl;
         reg [6:0] mbh;
         reg [4:0] adh;
         reg       atk;
@@ -212,23 +214,23 @@ module fx_core #(
         begin
             nx = op + 5'd1; br = BR_NEXT; cn = 6'd0; ma = MA_CQ; mb = MB_S; xacc = 1'b0; xicm = 1'b0;
             shid = S0; half = 1'b1; dr = 1'b0; add = AD_0; addk = 1'b0; addc = 1'b0; sub = SB_NO;
-            cin0 = 1'b0; roff = 1'b0; swe = 1'b0; swa = SA_H; sra = SR_H; pra = PR_I; cab = 1'b0;
+            cin0 = 1'b0; roff = 1'b0; swe = 1'b0; sl = SL_H; pra = PR_I; cab = 1'b0;
             lu = 1'b0; lacc = 1'b0; laccs = 1'b0; lin = 1'b0; lts = 1'b0; larx = 1'b0; ld = 1'b0;
             lab = 1'b0; lbl = 1'b0; licm = 1'b0; lend = 1'b0; ldlo = 1'b0;
             case (op)
                 IDLE: begin br = BR_IDLE; cn = 6'd2; end                          // next: U (u_gain)
-                FILL: begin br = BR_FILL; add = AD_CQ; roff = 1'b1; swe = 1'b1; swa = SA_FILL; end
+                FILL: begin br = BR_FILL; add = AD_CQ; roff = 1'b1; swe = 1'b1; sl = SL_FILL; end
                 U:    begin cn = 6'd9; mb = MB_X; shid = SU; sub = SB_XNEG; lu = 1'b1; end
                 LDH:  begin cn = 6'd8; add = AD_CQ; roff = 1'b1; swe = 1'b1; end
                 H3:   begin cn = 6'd7; ma = MA_U; shid = SH3; add = AD_CQ; swe = 1'b1; end
                 H2:   begin cn = 6'd6; ma = MA_U; shid = SH2; add = AD_CQ; swe = 1'b1; end
                 H1:   begin cn = 6'd5; ma = MA_U; shid = SH1; add = AD_CQ; swe = 1'b1; end
                 H0:   begin ma = MA_U; shid = SH0; add = AD_CQ; swe = 1'b1; end
-                TS:   begin cn = 6'd22; ma = MA_ONE; shid = STS; sub = SB_ODD; swe = 1'b1; swa = SA_TS;
+                TS:   begin cn = 6'd22; ma = MA_ONE; shid = STS; sub = SB_ODD; swe = 1'b1;
                             lts = 1'b1; end
-                OB:   begin br = BR_B; sra = SR_U; add = AD_ACC; addk = 1'b1; lacc = 1'b1; end
-                OA:   begin br = BR_A; sra = SR_Y; add = AD_ACC; sub = SB_YES; lacc = 1'b1; end
-                ARXO: begin cn = 6'd35; xacc = 1'b1; shid = SAF; swe = 1'b1; swa = SA_Y; larx = 1'b1; end
+                OB:   begin br = BR_B; sl = SL_U; add = AD_ACC; addk = 1'b1; lacc = 1'b1; end
+                OA:   begin br = BR_A; sl = SL_Y; add = AD_ACC; sub = SB_YES; lacc = 1'b1; end
+                ARXO: begin cn = 6'd35; xacc = 1'b1; shid = SAF; swe = 1'b1; sl = SL_YW; larx = 1'b1; end
                 DLO:  begin cn = 6'd35; mb = MB_DLO; pra = PR_D; shid = S16; half = 1'b0; lacc = 1'b1;
                             ldlo = 1'b1; end
                 DHI:  begin mb = MB_DHI; pra = PR_D; add = AD_ACC; lacc = 1'b1; end
@@ -252,7 +254,7 @@ module fx_core #(
             adh = {add == AD_P && pra == PR_D, add == AD_P && pra == PR_IN, add == AD_P && pra == PR_I,
                    add == AD_ACC, add == AD_CQ};
             atk = add == AD_P && pra == PR_TK;
-            ucode = {7'd0, ldlo, lend, licm, lbl, lab, ld, larx, lts, lin, laccs, lacc, lu, cab, sra, swa,
+            ucode = {7'd0, ldlo, lend, licm, lbl, lab, ld, larx, lts, lin, laccs, lacc, lu, cab, 1'b0, sl,
                      swe, roff, cin0, sub, addc, addk, atk, adh, dr, half, FIXED != 0 ? stages(shid) : 4'd0,
                      shid, xicm, xacc, mbh, ma, cn, br, nx};
         end
@@ -276,7 +278,7 @@ module fx_core #(
     wire [1:0]  sel_ma = ctl[F_MA +: 2], sel_sub = ctl[F_SUB +: 2];
     wire [6:0]  mbh  = ctl[F_MBH +: 7];
     wire [4:0]  adh  = ctl[F_ADH +: 5];
-    wire [1:0]  swa  = ctl[F_SWA +: 2], sra = ctl[F_SRA +: 2];
+    wire [2:0]  sl   = ctl[F_SL +: 3];
     wire [3:0]  shid = ctl[F_SHID +: 4];
 
     reg  [1:0] k;                         // B / A term index
@@ -325,14 +327,23 @@ module fx_core #(
         cq <= cmem[caddr];
     end
 
-    // ---- signals: input history ring (slots 0-7), output history ring (8-11), h (12)
+    // ---- signals: input history ring (slots 0-7), output history ring (8-11), one address for
+    // reads and writes (no operation writes one slot and reads another: a single-port RAM)
     reg  signed [17:0] smem [0:15];
     reg  [2:0]  pu;                       // slot of u_h[0]
     reg  [1:0]  py;                       // y_h[0] is slot 8 + py
     wire [2:0]  ku   = {1'b0, arx_nk} + {1'b0, k};
-    wire [3:0]  s_ra = sra == SR_U ? {1'b0, pu + ku} : (sra == SR_Y ? {2'b10, py + k} : 4'd12);
-    wire signed [17:0] s_rd = smem[s_ra];
-    reg  [3:0]  s_wa;
+    reg  [3:0]  s_a;
+    always @* begin
+        case (sl)
+            SL_U:    s_a = {1'b0, pu + ku};
+            SL_Y:    s_a = {2'b10, py + k};
+            SL_YW:   s_a = {2'b10, py - 2'd1};
+            SL_FILL: s_a = fc;
+            default: s_a = {1'b0, pu - 3'd1};
+        endcase
+    end
+    wire signed [17:0] s_rd = smem[s_a];
 
     // ---- PID states: I (the `integ` output), I', D (the `d` output); init clears them
     reg  signed [31:0] integ_n;           // I'
@@ -421,17 +432,9 @@ module fx_core #(
     wire        take = above ? e[17] : (below ? (!e[17] && e != 18'sd0) : 1'b1);
 
     // the signal RAM's write
-    wire        s_we = ctl[F_SWE] && (swa != SA_Y || arx_na != 3'd0);
-    always @* begin
-        case (swa)
-            SA_TS:   s_wa = {1'b0, pu - 3'd1};
-            SA_Y:    s_wa = {2'b10, py - 2'd1};
-            SA_FILL: s_wa = fc;
-            default: s_wa = 4'd12;
-        endcase
-    end
+    wire        s_we = ctl[F_SWE] && (sl != SL_YW || arx_na != 3'd0);
     always @(posedge clk) begin
-        if (s_we) smem[s_wa] <= swa == SA_TS ? ts_v : y18;
+        if (s_we) smem[s_a] <= ctl[F_LTS] ? ts_v : y18;
     end
 
     assign busy = br != BR_IDLE;
