@@ -28,7 +28,8 @@ module ctrl_unit #(
     output wire signed [7:0]  status,     // the written block's validation code (0 = valid)
     output wire               status_valid // status is that of every word written so far
 );
-    wire [4:0]  adc_bits, arx_f, kp_f, ki_f, kd_f;
+    wire [4:0]  arx_f, kp_f, ki_f, kd_f;
+    wire [15:0] code_top;
     wire [15:0] code0;
     wire [5:0]  u_shift;
     wire        poly_odd;
@@ -38,7 +39,7 @@ module ctrl_unit #(
     wire [17:0] i_min, i_max;
 
     fx_regs #(.CHECK(CHECK), .FIXED_FORMATS(FIXED_FORMATS)) u_regs (
-        .clk(clk), .rst(rst), .we(we), .addr(addr), .wdata(wdata), .adc_bits(adc_bits), .code0(code0),
+        .clk(clk), .rst(rst), .we(we), .addr(addr), .wdata(wdata), .code_top(code_top), .code0(code0),
         .u_shift(u_shift), .poly_odd(poly_odd), .poly_f(poly_f), .arx_na(arx_na), .arx_nb(arx_nb),
         .arx_nk(arx_nk), .arx_f(arx_f), .kp_f(kp_f), .ki_f(ki_f),
         .kd_f(kd_f), .i_min(i_min), .i_max(i_max), .status(status),
@@ -47,7 +48,7 @@ module ctrl_unit #(
     // the core takes the coefficient words from the same writes (its block RAM)
     fx_core #(.FIXED(FIXED_FORMATS)) u_core (
         .clk(clk), .rst(rst), .init(init), .start(start), .hall_code({16'd0, hall_code}),
-        .t_ref({{14{t_ref[17]}}, t_ref}), .we(we), .addr(addr), .wdata(wdata), .adc_bits(adc_bits),
+        .t_ref({{14{t_ref[17]}}, t_ref}), .we(we), .addr(addr), .wdata(wdata), .code_top(code_top),
         .code0(code0), .u_shift(u_shift), .poly_odd(poly_odd), .poly_f(poly_f), .arx_na(arx_na),
         .arx_nb(arx_nb), .arx_nk(arx_nk), .arx_f(arx_f), .kp_f(kp_f),
         .ki_f(ki_f), .kd_f(kd_f), .t_s(t_s), .t_hat(t_hat), .i_cmd(i_cmd), .integ(integ), .d(d),

@@ -19,7 +19,7 @@
 //              pushed into the input history
 //   B x n_b, A x n_a   acc = sum b_j u_h[nk + j] - sum a_j y_h[j]   (exact)
 //   ARXO   T^  = sat18(rshr(acc, arx_f)); pushed into the output history if na > 0;
-//              e = sat18(T_ref - T^), dy = sat18(T^ - y_prev) beside it
+//              dy = sat18(T^ - y_prev) beside it, e = sat18(T_ref - T^) beside DLO
 //   DLO, DHI, DR   rshr(ad D, 17) from L = ad D_lo and Z = ad D_hi + floor(L / 2^16)
 //                  (D = D_hi 2^16 + D_lo, so ad D = Z 2^16 + L mod 2^16): it is
 //                  floor((Z + 1 - [Z < 0] [L mod 2^16 = 0]) / 2), the bits of L below 2^16 only
@@ -72,7 +72,7 @@ module fx_core #(
     input  wire [5:0]         addr,
     input  wire [31:0]        wdata,
     // the other fields of the block
-    input  wire [4:0]         adc_bits,
+    input  wire [15:0]        code_top,   // the ADC's largest code 2^adc_bits - 1 (fx_regs)
     input  wire [15:0]        code0,
     input  wire [5:0]         u_shift,
     input  wire               poly_odd,
@@ -356,9 +356,8 @@ module fx_core #(
     reg  signed [W-1:0] acc;
 
     // step 1-2 at start: clamp the code to 0 .. 2^adc_bits - 1, x = code - code0; the reference to s18
-    wire [16:0] top  = ({12'd0, 5'd1} << adc_bits) - 1'b1;   // adc_bits <= 16 (validated)
-    wire        over = |hall_code[30:16] | |(hall_code[15:0] & ~top[15:0]);
-    wire [15:0] code = hall_code[31] ? 16'd0 : (over ? top[15:0] : hall_code[15:0]);
+    wire        over = |hall_code[30:16] | |(hall_code[15:0] & ~code_top);
+    wire [15:0] code = hall_code[31] ? 16'd0 : (over ? code_top : hall_code[15:0]);
     wire signed [17:0] x = $signed({2'b0, code}) - $signed({2'b0, code0});
     wire signed [17:0] r_sat;
     fx_sat #(.IW(32), .OW(18)) u_sat_ref (.x(t_ref), .y(r_sat));
@@ -422,13 +421,16 @@ module fx_core #(
     wire signed [W-1:0] y_s = {y[W-1], y[W-2] ^ ovf, y[W-3:0]};
     fx_sat #(.IW(W), .OW(18)) u_sat18 (.x(y_s), .y(y18));
     fx_sat #(.IW(W), .OW(32)) u_sat32 (.x(y), .y(y32));
-    wire signed [17:0] ts_v = (sub && y18 == -18'sd131072) ? -18'sd131071 : y18;
+    // sat18(-sat18(R)) for an odd polynomial at x < 0: the datapath forms sat18(-R), which only
+    // differs at R >= 2^17, after a left shift (FIXED has none, and there |R| <= 2^17 - 1 then)
+    wire signed [17:0] ts_v = (FIXED == 0 && sub && y18 == -18'sd131072) ? -18'sd131071 : y18;
     wire        u_big = |y[W-1:17] | (y[16] & |y[15:0]);        // y > 65536 (y >= 0 here)
 
-    // the PID error and measurement difference, beside ARXO (T^ = y18)
-    wire signed [17:0] e_v, dy_v;
-    fx_sat #(.IW(19), .OW(18)) u_sat_e (.x({r[17], r} - {y18[17], y18}), .y(e_v));
-    fx_sat #(.IW(19), .OW(18)) u_sat_dy (.x({y18[17], y18} - {t_hat[17], t_hat}), .y(dy_v));
+    // the PID's measurement difference dy = sat18(T^ - y_prev) beside ARXO (T^ = y18, t_hat still
+    // y_prev), then its error e = sat18(T_ref - T^) beside DLO (t_hat = T^): one subtractor
+    wire signed [17:0] dif_a = ctl[F_LARX] ? y18 : r;
+    wire signed [17:0] dif;
+    fx_sat #(.IW(19), .OW(18)) u_sat_dif (.x({dif_a[17], dif_a} - {t_hat[17], t_hat}), .y(dif));
     wire        take = above ? e[17] : (below ? (!e[17] && e != 18'sd0) : 1'b1);
 
     // the signal RAM's write
@@ -438,6 +440,14 @@ module fx_core #(
     end
 
     assign busy = br != BR_IDLE;
+
+    // u = min(., 65536): the low bits' clear is their flip-flops' synchronous reset
+    wire        u_ld = ctl[F_LU] && !(rst || init);
+    always @(posedge clk) begin
+        if (u_ld) u[16] <= u_big | y[16];
+        if (u_ld && u_big) u[15:0] <= 16'd0;
+        else if (u_ld)     u[15:0] <= y[15:0];
+    end
 
     always @(posedge clk) begin
         k    <= k_n;
@@ -464,9 +474,11 @@ module fx_core #(
                 xneg <= x < 0;
                 r    <= r_sat;
             end
-            if (ctl[F_LU])    u <= u_big ? 17'd65536 : y[16:0];
             if (ctl[F_LACC])  acc <= (SAT_II && ctl[F_LACCS]) ? {{(W-32){y32[31]}}, y32} : y;
-            if (ctl[F_LDLO])  lo_nz <= |prod[15:0];
+            if (ctl[F_LDLO]) begin
+                lo_nz <= |prod[15:0];
+                e     <= dif;
+            end
             if (ctl[F_LIN])   integ_n <= y32;
             if (ctl[F_LTS]) begin
                 t_s <= ts_v;
@@ -474,8 +486,7 @@ module fx_core #(
             end
             if (ctl[F_LARX]) begin
                 t_hat   <= y18;
-                e       <= e_v;
-                dy      <= started ? dy_v : 18'sd0;
+                dy      <= started ? dif : 18'sd0;
                 started <= 1'b1;
                 if (arx_na != 3'd0) py <= py - 2'd1;
             end
@@ -487,7 +498,7 @@ module fx_core #(
         end
     end
 
-    wire unused = &{1'b0, arx_nb[2], wdata[31:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f, ctl[CW-1:F_LDLO+1], y_rshr, top[16], y2[0], t[WS]};
+    wire unused = &{1'b0, arx_nb[2], wdata[31:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f, ctl[CW-1:F_LDLO+1], y_rshr, y2[0], t[WS]};
 endmodule
 
 `default_nettype wire

@@ -32,7 +32,7 @@ module fx_regs #(
     input  wire        we,
     input  wire [5:0]  addr,
     input  wire [31:0] wdata,
-    output reg  [4:0]  adc_bits,
+    output reg  [15:0] code_top,          // the ADC's largest code 2^adc_bits - 1
     output reg  [15:0] code0,
     output wire [5:0]  u_shift,
     output reg         poly_odd,
@@ -105,9 +105,18 @@ module fx_regs #(
         input [1:0] fl;
         code_of = fl == RANGE ? E_RANGE : (fl == FORMAT ? E_FORMAT : E_ORDER);
     endfunction
-    // code0 <= 2^adc_bits - 1 (fx_core clamps the Hall code with the same mask)
-    wire [16:0] top_code = ({12'd0, 5'd1} << adc_bits) - 1'b1;    // adc_bits <= 16 once valid
-    wire        bad_here = f_rd != OK || (q == 6'd1 && |(code0 & ~top_code[15:0]));
+    // code_top = 2^adc_bits - 1, shifted in one bit per clk after adc_bits is written (16 clks at
+    // most, so before any walk publishes; all ones for adc_bits >= 16); code0 must fit it
+    reg  [4:0]  ones;                     // ones still to shift in
+    always @(posedge clk) begin
+        if (rst || (we && addr == 6'd0)) code_top <= 16'd0;
+        else if (ones != 5'd0)           code_top <= {code_top[14:0], 1'b1};
+        if (rst)                         ones <= 5'd0;
+        else if (we && addr == 6'd0)     ones <= wdata[4:0];
+        else if (ones != 5'd0)           ones <= ones - 5'd1;
+    end
+    wire        code0_bad = |(code0 & ~code_top);
+    reg         found0;                   // the first bad field is adc_bits, before code0
 
     // i_min >= i_max as the sign of one subtraction (yosys maps the signed compare much larger)
     wire [18:0] lim_d = {i_min[17], i_min} - {i_max[17], i_max};
@@ -116,6 +125,7 @@ module fx_regs #(
             q            <= 6'd0;
             sweep        <= 1'b1;
             found        <= 1'b0;
+            found0       <= 1'b0;
             status_valid <= 1'b0;
             status       <= E_RANGE;
         end else if (sweep) begin
@@ -127,12 +137,14 @@ module fx_regs #(
             status_valid <= 1'b0;
         end else if (q != 6'd38) begin
             q <= q + 6'd1;
-            if (!found && bad_here) begin
-                found <= 1'b1;
-                code  <= code_of(f_rd == OK ? RANGE : f_rd);
+            if (!found && f_rd != OK) begin
+                found  <= 1'b1;
+                found0 <= q == 6'd0;
+                code   <= code_of(f_rd);
             end
         end else begin                    // the walk is complete: publish and walk again
-            status       <= found ? code : (!lim_d[18] ? E_LIMITS : 8'sd0);
+            status       <= (found && found0) ? code : code0_bad ? E_RANGE : found ? code
+                            : (!lim_d[18] ? E_LIMITS : 8'sd0);
             status_valid <= 1'b1;
             q            <= 6'd0;
             found        <= 1'b0;
@@ -142,7 +154,6 @@ module fx_regs #(
     always @(posedge clk) begin
         if (we) begin
             case (addr)
-                6'd0:  adc_bits <= wdata[4:0];
                 6'd1:  code0    <= wdata[15:0];
                 6'd3:  r_u_shift <= wdata[5:0];
                 6'd4:  poly_odd <= wdata[0];
@@ -165,7 +176,7 @@ module fx_regs #(
         end
     end
 
-    wire unused = &{1'b0, wdata[31:18], top_code[16], lim_d[17:0]};
+    wire unused = &{1'b0, wdata[31:18], lim_d[17:0]};
 endmodule
 
 `default_nettype wire

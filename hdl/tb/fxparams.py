@@ -38,6 +38,8 @@ def pack(values, width: int) -> int:
 
 def apply(dut, p: fx.PaperAParams) -> None:
     """Drive every parameter port the DUT has from the block."""
+    if hasattr(dut, "code_top"):                     # fx_core: the ADC mask fx_regs derives
+        dut.code_top.value = (1 << min(p.adc_bits, 16)) - 1
     for name, value in p.to_dict().items():
         try:
             port = getattr(dut, name)
