@@ -42,14 +42,15 @@
 //
 // Storage: the coefficients (u_gain, poly_c, arx_a, arx_b, y_init, u_init, kp, ki, kd, ad, i_min,
 // i_max), written by their PARAM index through we/addr/wdata, sit in a block RAM read one clk
-// ahead of their operation; the histories and h in a 16 x 18 distributed RAM (rings: a push moves
-// a pointer), I, I' and D in registers. `init` clears the PID states and fills the histories
-// with u_init / y_init (FILL, 12 clks, `busy` meanwhile; a `start` then waits for its end).
+// ahead of their operation; the histories in a 16 x 18 single-port distributed RAM (rings: a push
+// moves a pointer), h in the input ring's spare slot (the one T_s is pushed into); I, I' and D in
+// registers. `init` clears the PID states and fills the histories with u_init / y_init (FILL,
+// 12 clks, `busy` meanwhile; a `start` then samples its inputs and waits for the fill's end).
 //
 // FIXED = 1: the fraction counts are constants (the ports are ignored), every shift amount is a
 // constant of its operation, all of them >= 0 (no left shifter), and the datapath narrows to
-// W = 40 bits: the widest value is then the ARX sum (8 products < 2^34 each). Where every amount
-// is a or BIG + a (0 <= a <= 7, as on dasa-hall: BIG = 10), the shifter has four stages.
+// W = 38 bits (the ARX sum: 8 products < 2^34 each), the shifter to 36 (`ovf` below). Where every
+// amount is a or BIG + a (0 <= a <= 7, as on dasa-hall: BIG = 10), the shifter has four stages.
 `default_nettype none
 
 module fx_core #(
