@@ -4,7 +4,7 @@
 // 1 code0, 2 u_gain, 3 u_shift, 4 poly_odd, 5-9 poly_c[0..4], 10-14 poly_f[0..4], 15 arx_na,
 // 16 arx_nb, 17 arx_nk, 18-21 arx_a[0..3], 22-25 arx_b[0..3], 26 arx_f, 27 y_init, 28 u_init,
 // 29 kp, 30 kp_f, 31 ki, 32 ki_f, 33 kd, 34 kd_f, 35 ad, 36 i_min, 37 i_max. Each register keeps
-// the low bits its field needs. Each write is range-checked on its full 32-bit value (fx_check) and
+// the low bits its field needs; adc_bits becomes the ADC's code mask `code_top`. Each write is range-checked on its full 32-bit value (fx_check) and
 // `status` is validate_paper_a's code for the block as written (0, or the first bad field's
 // negative code, in the same order; docs/fixed-point.md), valid with `status_valid` (a scanner
 // walks the per-field flags, 39 clks after the last write): COMMIT uses it. After reset every
@@ -13,7 +13,7 @@
 // FIXED_FORMATS = 1 fixes the fraction counts (u_shift, poly_f, arx_f, kp_f, ki_f, kd_f) at
 // synthesis time, as docs/fixed-point.md allows an FPGA build to: every rounding shift of the core
 // becomes a constant and synthesis reduces the shifters to wiring. Writes to those indices are
-// then ignored; the defaults are the formats the conversion gives on the identified dasa-hall
+// then checked against the built counts (E_FORMAT otherwise) and not stored; the defaults are the formats the conversion gives on the identified dasa-hall
 // bench (docs/fixed-point.md).
 `default_nettype none
 
@@ -32,7 +32,7 @@ module fx_regs #(
     input  wire        we,
     input  wire [5:0]  addr,
     input  wire [31:0] wdata,
-    output reg  [4:0]  adc_bits,
+    output reg  [15:0] code_top,          // the ADC's largest code 2^adc_bits - 1
     output reg  [15:0] code0,
     output wire [5:0]  u_shift,
     output reg         poly_odd,
@@ -41,8 +41,6 @@ module fx_regs #(
     output reg  [2:0]  arx_nb,
     output reg  [1:0]  arx_nk,
     output wire [4:0]  arx_f,
-    output reg  [17:0] y_init,
-    output reg  [17:0] u_init,
     output wire [4:0]  kp_f,
     output wire [4:0]  ki_f,
     output wire [4:0]  kd_f,
@@ -70,32 +68,17 @@ module fx_regs #(
     wire [1:0] chk;
     generate
         if (CHECK != 0) begin : checked
-            fx_check u_check (.addr(addr), .wdata(wdata), .bad(chk));
+            fx_check #(.FIXED_FORMATS(FIXED_FORMATS), .U_SHIFT(U_SHIFT), .POLY_F(POLY_F), .ARX_F(ARX_F),
+                       .KP_F(KP_F), .KI_F(KI_F), .KD_F(KD_F)) u_check (.addr(addr), .wdata(wdata), .bad(chk));
         end else begin : unchecked
             assign chk = OK;
         end
     endgenerate
-    // with fixed formats a fraction count other than the built one is a format error too
-    reg        fmt_mismatch;
-    always @* begin
-        case (addr)
-            6'd3:  fmt_mismatch = wdata != {26'd0, U_SHIFT};
-            6'd10: fmt_mismatch = wdata != {27'd0, POLY_F[4:0]};
-            6'd11: fmt_mismatch = wdata != {27'd0, POLY_F[9:5]};
-            6'd12: fmt_mismatch = wdata != {27'd0, POLY_F[14:10]};
-            6'd13: fmt_mismatch = wdata != {27'd0, POLY_F[19:15]};
-            6'd14: fmt_mismatch = wdata != {27'd0, POLY_F[24:20]};
-            6'd26: fmt_mismatch = wdata != {27'd0, ARX_F};
-            6'd30: fmt_mismatch = wdata != {27'd0, KP_F};
-            6'd32: fmt_mismatch = wdata != {27'd0, KI_F};
-            6'd34: fmt_mismatch = wdata != {27'd0, KD_F};
-            default: fmt_mismatch = 1'b0;
-        endcase
-    end
-    wire [1:0] flag = (chk == OK && fixed && fmt_mismatch) ? FORMAT : chk;
+    wire [1:0] flag = chk;
 
     // The flags live in a 64 x 2 distributed RAM at the field's place in validate_paper_a's
-    // order (pos: c_j and f_j interleaved, a_j and b_j interleaved), and a scanner walks them
+    // order (pos: c_j and f_j interleaved; a_j and b_j are interleaved there too, but all of
+    // them are range errors, so their order does not change the code), and a scanner walks them
     // in that order: `status` is the code of the first bad field, or E_LIMITS, or 0, and
     // `status_valid` rises when a whole walk (39 clks) has passed since the last write. After
     // reset a first walk of 64 clks marks every field E_RANGE (not written yet); writes wait
@@ -104,8 +87,6 @@ module fx_regs #(
         input [5:0] k;
         if (k >= 6'd5 && k <= 6'd9)        pos = {k[4:0], 1'b0} - 6'd5;     // c_j -> 5 + 2j
         else if (k >= 6'd10 && k <= 6'd14) pos = {k[4:0], 1'b0} - 6'd14;    // f_j -> 6 + 2j
-        else if (k >= 6'd18 && k <= 6'd21) pos = {k[4:0], 1'b0} - 6'd18;    // a_j -> 18 + 2j
-        else if (k >= 6'd22 && k <= 6'd25) pos = {k[4:0], 1'b0} - 6'd25;    // b_j -> 19 + 2j
         else                               pos = k;
     endfunction
 
@@ -124,14 +105,27 @@ module fx_regs #(
         input [1:0] fl;
         code_of = fl == RANGE ? E_RANGE : (fl == FORMAT ? E_FORMAT : E_ORDER);
     endfunction
-    wire [16:0] top_code = ({12'd0, 5'd1} << adc_bits) - 1'b1;    // 2^adc_bits - 1 (adc_bits <= 16 once valid)
-    wire        bad_here = f_rd != OK || (q == 6'd1 && {1'b0, code0} > top_code);
+    // code_top = 2^adc_bits - 1, shifted in one bit per clk after adc_bits is written (16 clks at
+    // most, so before any walk publishes; all ones for adc_bits >= 16); code0 must fit it
+    reg  [4:0]  ones;                     // ones still to shift in
+    always @(posedge clk) begin
+        if (rst || (we && addr == 6'd0)) code_top <= 16'd0;
+        else if (ones != 5'd0)           code_top <= {code_top[14:0], 1'b1};
+        if (rst)                         ones <= 5'd0;
+        else if (we && addr == 6'd0)     ones <= wdata[4:0];
+        else if (ones != 5'd0)           ones <= ones - 5'd1;
+    end
+    wire        code0_bad = |(code0 & ~code_top);
+    reg         found0;                   // the first bad field is adc_bits, before code0
 
+    // i_min >= i_max as the sign of one subtraction (yosys maps the signed compare much larger)
+    wire [18:0] lim_d = {i_min[17], i_min} - {i_max[17], i_max};
     always @(posedge clk) begin
         if (rst) begin
             q            <= 6'd0;
             sweep        <= 1'b1;
             found        <= 1'b0;
+            found0       <= 1'b0;
             status_valid <= 1'b0;
             status       <= E_RANGE;
         end else if (sweep) begin
@@ -143,12 +137,14 @@ module fx_regs #(
             status_valid <= 1'b0;
         end else if (q != 6'd38) begin
             q <= q + 6'd1;
-            if (!found && bad_here) begin
-                found <= 1'b1;
-                code  <= code_of(f_rd == OK ? RANGE : f_rd);
+            if (!found && f_rd != OK) begin
+                found  <= 1'b1;
+                found0 <= q == 6'd0;
+                code   <= code_of(f_rd);
             end
         end else begin                    // the walk is complete: publish and walk again
-            status       <= found ? code : ($signed(i_min) >= $signed(i_max) ? E_LIMITS : 8'sd0);
+            status       <= (found && found0) ? code : code0_bad ? E_RANGE : found ? code
+                            : (!lim_d[18] ? E_LIMITS : 8'sd0);
             status_valid <= 1'b1;
             q            <= 6'd0;
             found        <= 1'b0;
@@ -158,7 +154,6 @@ module fx_regs #(
     always @(posedge clk) begin
         if (we) begin
             case (addr)
-                6'd0:  adc_bits <= wdata[4:0];
                 6'd1:  code0    <= wdata[15:0];
                 6'd3:  r_u_shift <= wdata[5:0];
                 6'd4:  poly_odd <= wdata[0];
@@ -171,8 +166,6 @@ module fx_regs #(
                 6'd16: arx_nb   <= wdata[2:0];
                 6'd17: arx_nk   <= wdata[1:0];
                 6'd26: r_arx_f  <= wdata[4:0];
-                6'd27: y_init   <= wdata[17:0];
-                6'd28: u_init   <= wdata[17:0];
                 6'd30: r_kp_f   <= wdata[4:0];
                 6'd32: r_ki_f   <= wdata[4:0];
                 6'd34: r_kd_f   <= wdata[4:0];
@@ -183,7 +176,7 @@ module fx_regs #(
         end
     end
 
-    wire unused = &{1'b0, wdata[31:18]};
+    wire unused = &{1'b0, wdata[31:18], lim_d[17:0]};
 endmodule
 
 `default_nettype wire
