@@ -8,12 +8,10 @@
 
 module fx_check #(
     parameter integer FIXED_FORMATS = 0,
-    parameter [5:0]   U_SHIFT = 6'd11,
-    parameter [24:0]  POLY_F  = {5'd12, 5'd11, 5'd11, 5'd13, 5'd13},   // f4 .. f0
-    parameter [4:0]   ARX_F   = 5'd17,
-    parameter [4:0]   KP_F    = 5'd18,
-    parameter [4:0]   KI_F    = 5'd20,
-    parameter [4:0]   KD_F    = 5'd30
+    // the built fraction counts with FIXED_FORMATS = 1 (fx_regs passes its own)
+    parameter [5:0]   U_SHIFT = 6'd0,
+    parameter [24:0]  POLY_F  = 25'd0,
+    parameter [4:0]   ARX_F   = 5'd0, KP_F = 5'd0, KI_F = 5'd0, KD_F = 5'd0
 ) (
     input  wire [5:0]  addr,
     input  wire [31:0] wdata,

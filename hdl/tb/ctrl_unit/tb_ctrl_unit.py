@@ -108,6 +108,17 @@ def _block_of(w):
     return fx.PaperAParams(**vals)
 
 
+async def run_block(dut, g, p, steps):
+    """Load the block, then `steps` random inputs, each equal to the oracle's step."""
+    await load(dut, p)
+    oracle = fx.PaperAFx(p)
+    for k in range(steps):
+        code, ref = random_inputs(g, p)
+        want = oracle.step(code, ref)
+        got = await update(dut, code, ref)
+        assert got == want, f"block {p.to_dict()} step {k}: in {(code, ref)}: RTL {got}, oracle {want}"
+
+
 @cocotb.test()
 async def random_blocks_at_the_built_formats(dut):
     fixed = int(dut.FIXED_FORMATS.value) != 0
@@ -119,14 +130,8 @@ async def random_blocks_at_the_built_formats(dut):
         p = random_block(g)
         if fixed:
             at_fixed_formats(p)
-        await load(dut, p)
-        oracle = fx.PaperAFx(p)
-        for _ in range(50):
-            code, ref = random_inputs(g, p)
-            want = oracle.step(code, ref)
-            got = await update(dut, code, ref)
-            assert got == want, f"block {p.to_dict()} step {k}: in {(code, ref)}: RTL {got}, oracle {want}"
-            k += 1
+        await run_block(dut, g, p, 50)
+        k += 50
 
 
 @cocotb.test()
@@ -148,10 +153,4 @@ async def arx_sums_at_the_extremes(dut):
         p.poly_c = [sign * m] * 5
         p.kp, p.ki, p.kd, p.ad = m, m, m, m
         assert fx.validate_paper_a(p)[0] == fx.OK
-        await load(dut, p)
-        oracle = fx.PaperAFx(p)
-        for _ in range(30):
-            code, ref = random_inputs(g, p)
-            want = oracle.step(code, ref)
-            got = await update(dut, code, ref)
-            assert got == want, f"block {p.to_dict()}: in {(code, ref)}: RTL {got}, oracle {want}"
+        await run_block(dut, g, p, 30)
