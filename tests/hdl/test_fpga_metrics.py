@@ -15,9 +15,10 @@ def test_checked_in_report_matches_the_rtl():
     d = rep["designs"][synth.TOP]
     assert rep["luts"] == sum(d["luts_by_size"].values()) + d["lutram_luts"]
     assert set(d["luts_by_size"]) <= {"LUT1", "LUT2", "LUT3", "LUT4"}
-    # the targets this design meets (the LUT count is reported as it is, see docs/fpga.md); the
-    # core's coefficients sit in one block RAM
-    assert rep["latency_cycles_worst"] <= 32 and rep["mult18x18"] <= 4 and rep["bram"] == 1
+    # issue 10's targets; the core's coefficients sit in one block RAM, its microprogram in two
+    assert rep["latency_cycles_worst"] <= 32 and rep["mult18x18"] <= 4
+    assert rep["luts"] <= 0.10 * synth.XC3S500E["luts"] and all(rep["meets"].values())
+    assert rep["bram"] == 3
     assert rep["fmax_mhz_ice40"] > 0
 
 
