@@ -45,7 +45,8 @@
 // ahead of their operation; the histories in a 16 x 18 single-port distributed RAM (rings: a push
 // moves a pointer), h in the input ring's spare slot (the one T_s is pushed into); I, I' and D in
 // registers. `init` clears the PID states and fills the histories with u_init / y_init (FILL,
-// 12 clks, `busy` meanwhile; a `start` then samples its inputs and waits for the fill's end).
+// 12 clks, `busy` meanwhile; a `start` with init or during the fill samples its inputs then and
+// runs at the fill's end).
 //
 // FIXED = 1: the fraction counts are constants (the ports are ignored), every shift amount is a
 // constant of its operation, all of them >= 0 (no left shifter), and the datapath narrows to
@@ -286,7 +287,7 @@ module fx_core #(
     reg  [3:0] fc;                        // FILL slot
     reg        above, below;              // flags of the last two compares
     reg        tk;                        // I' is taken (conditional integration)
-    reg        pend;                      // a start during FILL
+    reg        pend;                      // a start with init or during FILL, run after it
 
     wire [1:0] nb1 = arx_nb[1:0] - 2'd1;  // nb - 1 (nb 1..4)
     wire [1:0] na1 = arx_na[1:0] - 2'd1;
@@ -442,6 +443,15 @@ module fx_core #(
 
     assign busy = br != BR_IDLE;
 
+    // the inputs, as `start` samples them (also one that waits for init's FILL)
+    always @(posedge clk) begin
+        if (start && (init || br == BR_IDLE || br == BR_FILL)) begin
+            xs18 <= x;
+            xneg <= x < 0;
+            r    <= r_sat;
+        end
+    end
+
     // u = min(., 65536): the low bits' clear is their flip-flops' synchronous reset
     wire        u_ld = ctl[F_LU] && !(rst || init);
     always @(posedge clk) begin
@@ -461,7 +471,7 @@ module fx_core #(
             integ   <= 32'sd0;
             integ_n <= 32'sd0;
             d       <= 32'sd0;
-            pend    <= 1'b0;
+            pend    <= !rst && start;
             if (rst) begin
                 t_s   <= 18'sd0;
                 t_hat <= 18'sd0;
@@ -470,11 +480,6 @@ module fx_core #(
         end else begin
             if (br == BR_FILL) pend <= pend | start;
             else if (br == BR_IDLE) pend <= 1'b0;
-            if ((br == BR_IDLE || br == BR_FILL) && start) begin   // the inputs, as `start` samples them
-                xs18 <= x;
-                xneg <= x < 0;
-                r    <= r_sat;
-            end
             if (ctl[F_LACC])  acc <= (SAT_II && ctl[F_LACCS]) ? {{(W-32){y32[31]}}, y32} : y;
             if (ctl[F_LDLO]) begin
                 lo_nz <= |prod[15:0];

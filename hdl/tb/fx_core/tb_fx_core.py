@@ -6,7 +6,7 @@ import os
 
 import cocotb
 from cocotb.simtime import get_sim_time
-from cocotb.triggers import ReadOnly, RisingEdge
+from cocotb.triggers import ReadOnly, RisingEdge, with_timeout
 
 from common import CLK_NS, n_random, rng, start
 from fxparams import apply, at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, write_words
@@ -89,3 +89,42 @@ async def random_blocks(dut):
             assert got == want, f"block {p.to_dict()} step {k}: in {(code, ref)}: RTL {got}, oracle {want}"
             assert clks == LATENCY + p.arx_na + p.arx_nb <= 32
             k += 1
+
+
+@cocotb.test()
+async def start_during_the_fill(dut):
+    """A `start` while init's FILL runs: its inputs are sampled then, the update runs after the
+    fill and equals the oracle's first step; the next update runs as usual."""
+    g = rng(f"fx_core_fill{int(dut.FIXED.value)}")
+    dut.start.value = dut.init.value = dut.we.value = 0
+    await start(dut)
+    for n in range(12):
+        p = random_block(g)
+        if int(dut.FIXED.value):
+            at_fixed_formats(p)
+        apply(dut, p)
+        await write_words(dut, p)
+        oracle = fx.PaperAFx(p)
+        code, ref = random_inputs(g, p)
+        dut.init.value = 1
+        wait = -1 if n < 2 else g.randint(0, 10)   # -1: start in the clk of init itself
+        if wait >= 0:
+            await RisingEdge(dut.clk)
+            dut.init.value = 0
+            for _ in range(wait):
+                await RisingEdge(dut.clk)
+            if wait:                             # (read at an edge: the clk before it, in FILL)
+                assert int(dut.busy.value) == 1
+        dut.hall_code.value, dut.t_ref.value = code, ref
+        dut.start.value = 1
+        await RisingEdge(dut.clk)
+        dut.start.value = dut.init.value = 0
+        dut.hall_code.value, dut.t_ref.value = random_inputs(g, p)   # not these
+        await with_timeout(RisingEdge(dut.done), 100 * CLK_NS, "ns")
+        await ReadOnly()
+        got = tuple(getattr(dut, o).value.to_signed() for o in OUTS)
+        assert got == oracle.row(code, ref), f"block {p.to_dict()}: RTL {got}"
+        await RisingEdge(dut.clk)
+        code, ref = random_inputs(g, p)
+        got, clks = await update(dut, code, ref)
+        assert got == oracle.row(code, ref) and clks == LATENCY + p.arx_na + p.arx_nb
