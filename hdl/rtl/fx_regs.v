@@ -4,8 +4,8 @@
 // 1 code0, 2 u_gain, 3 u_shift, 4 poly_odd, 5-9 poly_c[0..4], 10-14 poly_f[0..4], 15 arx_na,
 // 16 arx_nb, 17 arx_nk, 18-21 arx_a[0..3], 22-25 arx_b[0..3], 26 arx_f, 27 y_init, 28 u_init,
 // 29 kp, 30 kp_f, 31 ki, 32 ki_f, 33 kd, 34 kd_f, 35 ad, 36 i_min, 37 i_max. Each register keeps
-// the low bits its field needs; adc_bits becomes the ADC's code mask `code_top`. Each write is range-checked on its full 32-bit value (fx_check) and
-// `status` is validate_paper_a's code for the block as written (0, or the first bad field's
+// the low bits its field needs; adc_bits becomes the ADC's code mask `code_top`. Each write is
+// range-checked on its full 32-bit value (fx_check) and `status` is validate_paper_a's code for the block as written (0, or the first bad field's
 // negative code, in the same order; docs/fixed-point.md), valid with `status_valid` (a scanner
 // walks the per-field flags, 39 clks after the last write): COMMIT uses it. After reset every
 // field counts as out of range (E_RANGE) until it is written.
@@ -13,8 +13,8 @@
 // FIXED_FORMATS = 1 fixes the fraction counts (u_shift, poly_f, arx_f, kp_f, ki_f, kd_f) at
 // synthesis time, as docs/fixed-point.md allows an FPGA build to: every rounding shift of the core
 // becomes a constant and synthesis reduces the shifters to wiring. Writes to those indices are
-// then checked against the built counts (E_FORMAT otherwise) and not stored; the defaults are the formats the conversion gives on the identified dasa-hall
-// bench (docs/fixed-point.md).
+// then checked against the built counts (E_FORMAT otherwise) and not stored; the defaults are
+// the formats the conversion gives on the identified dasa-hall bench (docs/fixed-point.md).
 `default_nettype none
 
 module fx_regs #(
@@ -74,7 +74,6 @@ module fx_regs #(
             assign chk = OK;
         end
     endgenerate
-    wire [1:0] flag = chk;
 
     // The flags live in a 64 x 2 distributed RAM at the field's place in validate_paper_a's
     // order (pos: c_j and f_j interleaved; a_j and b_j are interleaved there too, but all of
@@ -98,7 +97,7 @@ module fx_regs #(
     wire [5:0] f_addr = w_flag ? pos(addr) : q;
     wire [1:0] f_rd   = flags[f_addr];
     always @(posedge clk) begin
-        if (w_flag || sweep) flags[f_addr] <= w_flag ? flag : RANGE;
+        if (w_flag || sweep) flags[f_addr] <= w_flag ? chk : RANGE;
     end
 
     function signed [7:0] code_of;
