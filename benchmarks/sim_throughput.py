@@ -37,9 +37,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from mract import config
-from mract.control.allocation import allocate_antagonistic
 from mract.control.controllers import antagonistic_velocity, torque_pi
 from mract.physics.fluid import MRF132DG_B_MAX_T, MRF132DG_POLY_KPA
+from mract.sim.allocation import allocate_antagonistic
 from mract.sim.loop import RPM, simulate
 from mract.sim.plant import static_torque, viscous_coefficient, yield_coefficient
 

@@ -33,7 +33,7 @@ function(mract_fx_library name kind)
 endfunction()
 
 mract_fx_library(mract_fx STATIC)
-# the host build that the simulator loads (software in the loop, control/c_fixed.py)
+# the host build that the simulator loads (software in the loop: src/mract/fx/clib.py, control/c_fixed.py)
 mract_fx_library(mract_fx_shared SHARED)
 
 if(MRACT_FX_TESTS)

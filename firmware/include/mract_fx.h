@@ -2,7 +2,7 @@
  * mract_fx.h -- mract's fixed-point controller chains, C99, no heap, no floating point.
  *
  * The arithmetic is specified in docs/fixed-point.md and held bit-identical to the Python oracle
- * (src/mract/control/fixed_point.py) by the golden vectors in vectors/. CMSIS-DSP style: every chain
+ * (src/mract/fx/oracle.py) by the golden vectors in vectors/. CMSIS-DSP style: every chain
  * has a parameter block (validated by init, never used when bad), an instance struct (all state,
  * caller-allocated) and init / step functions. Integers only: rounding is round-half-away-from-zero
  * on every right shift, every stored value saturates to its declared width, nothing wraps.
@@ -65,7 +65,7 @@ typedef struct {
  * Paper A's chain (docs/fixed-point.md section 2): Hall ADC code -> static torque T_s (a Horner
  * polynomial in the clipped, normalised field reading: paper A's line k (V - V0) or the Bingham
  * curve) -> ARX estimate T^ (paper A eq. 6) -> PID on T_ref - T^ -> current command.
- * Field order and meaning exactly as the spec's table (and fixed_point.PaperAParams).
+ * Field order and meaning exactly as the spec's table (and fx.oracle.PaperAParams).
  */
 typedef struct {
     int32_t adc_bits;     /* 1..16 */

@@ -1,16 +1,16 @@
 """Paper A's parameter block on the RTL's ports and write bus, golden vectors and random blocks for the tests.
 
 Every RTL module of the chain names its parameter ports as the fields of
-`mract.control.fixed_point.PaperAParams`; list fields are packed, element 0 in the low bits.
+`mract.fx.oracle.PaperAParams`; list fields are packed, element 0 in the low bits.
 """
 
 from __future__ import annotations
 
 import random
 
-from mract.control import fixed_point as fx
+from mract.fx import oracle as fx
 from mract.fpga.sim import ROOT
-from mract.vectors import format as vformat
+from mract.fx import vectors as vformat
 
 VECTORS = ROOT / "vectors" / "paper-a.txt"
 PACKED = {"poly_c": 18, "poly_f": 5, "arx_a": 18, "arx_b": 18}

@@ -97,7 +97,7 @@ def experiment(name: str = typer.Argument(..., help="registered experiment name"
 def reproduce(out: Path = typer.Option(Path("reports"), "--out", help="output directory"),
               only: Optional[str] = typer.Option(None, "--only", help="comma-separated experiment names")):
     """Run every registered experiment and write report.md and metrics.json keyed by experiment."""
-    from mract.report.reproduce import reproduce_all
+    from mract.reproduce import reproduce_all
 
     names = [s.strip() for s in only.split(",")] if only else None
     reproduce_all(out, names)
@@ -121,6 +121,11 @@ def _register_subcommands() -> None:
                 raise
             continue
         mod.register(app)
+    from mract import (
+        sweep,  # a top-level module: it runs experiments, so it sits above them
+    )
+
+    sweep.register(app)
 
 
 _register_subcommands()

@@ -4,10 +4,10 @@ the float hall-pid it was converted from."""
 import pytest
 
 from mract import config
-from mract.sysid.bench import identify_bench
 from mract.control.torque import run_tracking
-from mract.experiments.hall_tracking import REFERENCES
-from mract.sysid.signals import parse_reference
+from mract.sim.signals import PAPER_A_REFERENCES as REFERENCES
+from mract.sim.signals import parse_reference
+from mract.sysid.bench import identify_bench
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +41,8 @@ def test_c_library_and_oracle_close_the_same_loop(bench):
 
 @pytest.fixture(scope="module")
 def bounds(bench):
-    from mract.control import fx_bounds
     from mract.control.c_fixed import CFixedController
+    from mract.fx import bounds as fx_bounds
 
     act, models = bench
     c = CFixedController(models, parse_reference(REFERENCES["square"]), act.motor.speed_rpm, backend="python")
@@ -75,8 +75,9 @@ def test_oracle_within_the_bound_of_the_float_controller_in_closed_loop(bench, b
 
 
 def test_bad_c_fixed_options_are_input_errors(bench):
-    from mract.control.c_fixed import CFixedController, qemu_bench
+    from mract.control.c_fixed import CFixedController
     from mract.errors import InputError
+    from mract.fx.clib import qemu_bench
 
     act, models = bench
     ref = parse_reference(REFERENCES["square"])
@@ -98,10 +99,10 @@ def test_whole_chain_open_loop_within_its_running_bound(bench, kind):
     with the Hall reading at zero field for 1.5 s, then released."""
     import numpy as np
 
-    from mract.control import fixed_point as fx
     from mract.control.c_fixed import CFixedController
-    from mract.control.fx_bounds import PaperABound
     from mract.control.torque import HallPID
+    from mract.fx import oracle as fx
+    from mract.fx.bounds import PaperABound
 
     act, models = bench
     rng = np.random.default_rng(4)

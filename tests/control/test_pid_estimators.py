@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from mract.control.estimators import (ArxEstimator, BinghamHallEstimator, CurrentModelEstimator, MonotoneMap,
-                                      StaticHallEstimator)
+from mract.control.estimators import ArxEstimator, CurrentModelEstimator
 from mract.control.pid import PID
 from mract.control.thermal_limit import ThermalCurrentLimit
 from mract.control.torque import AntagonisticAllocator, SafetyLayer, sine_response
 from mract.errors import InputError
 from mract.sysid.arx import ArxModel
 from mract.sysid.bench import SweepData, fit_creep_tail
+from mract.sysid.models import BinghamHallEstimator, MonotoneMap, StaticHallEstimator
 
 
 def test_pid_proportional_integral_and_limits():

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from mract import config
-from mract.sysid.bench import identify_bench
 from mract.control.torque import CONTROLLERS, make_controller, run_tracking
 from mract.errors import InputError
 from mract.sim.layout import M_TORQUE
 from mract.sim.plant import static_torque
-from mract.sysid.signals import parse_reference
+from mract.sim.signals import parse_reference
+from mract.sysid.bench import identify_bench
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from mract import config
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.physics.clutch import yield_torque_coefficient
+from mract.report.metrics import write_metrics
 
 NAME = "test-sweep-probe"
 

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from mract import config
-from mract.design import sweep
+from mract import config, sweep
 from mract.design.distributed import InProcess, batch_parts, executor_for, map_batches
 from mract.experiments import velocity_bound as V
 

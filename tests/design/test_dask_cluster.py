@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from mract.design import optimize, sweep
-from mract.design.distributed import InProcess, remote
-
 import sweep_helpers
+
+from mract import sweep
+from mract.design import optimize
+from mract.design.distributed import InProcess, remote
 
 HERE = Path(__file__).resolve().parent
 pytestmark = pytest.mark.timeout(300)  # start-up is bounded separately; this bounds the whole module

@@ -7,15 +7,16 @@ import tomllib
 
 import numpy as np
 import pytest
+import sweep_helpers  # noqa: F401  (registers the test-only experiment)
 from typer.testing import CliRunner
 
 from mract import config as cfg
-from mract.design import optimize, problem, report, spec as spec_mod, sweep
+from mract import sweep
+from mract.design import optimize, problem, report
+from mract.design import spec as spec_mod
 from mract.design.distributed import InProcess, chunks, executor_for
 from mract.errors import InputError
 from mract.sim.plant import static_torque
-
-import sweep_helpers  # noqa: F401  (registers the test-only experiment)
 
 
 @pytest.fixture(scope="module")

@@ -42,7 +42,7 @@ def test_bench_uploads_and_records_telemetry(elf, tmp_path):
 
 @needs_qemu
 def test_lockstep_bench_refuses_a_chain_without_a_plant(elf, tmp_path):
-    from mract.control.fixed_point import CoilParams
+    from mract.fx.oracle import CoilParams
 
     p = tmp_path / "coil.toml"
     p.write_text(controller_file.dumps("coil", CoilParams(*range(1, 12))))

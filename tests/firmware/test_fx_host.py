@@ -7,44 +7,45 @@ import dataclasses
 import pytest
 
 from mract.control import c_fixed
-from mract.control import fixed_point as fx
+from mract.fx import clib
+from mract.fx import oracle as fx
 
 
 @pytest.fixture(scope="module")
 def host():
-    return c_fixed.build_host()
+    return clib.build_host()
 
 
 def test_ctest_summary_all_passed(host):
-    res = c_fixed.ctest(host)
+    res = clib.ctest(host)
     assert res["failed"] == 0 and res["total"] >= 2, res["output"]
     assert "100% tests passed" in res["summary"]
 
 
 def test_sanitizer_build_passes_ctest():
-    out = c_fixed.build_host(sanitize=True)
-    res = c_fixed.ctest(out)
+    out = clib.build_host(sanitize=True)
+    res = clib.ctest(out)
     assert res["failed"] == 0 and res["total"] >= 2, res["output"]
 
 
 def test_every_vector_matches_bit_for_bit(host):
-    for chain, (matched, total) in c_fixed.host_vectors(host).items():
+    for chain, (matched, total) in clib.host_vectors(host).items():
         assert total > 100 and matched == total, chain
 
 
 def test_ctypes_binding_matches_the_oracle_and_rejects_bad_blocks(host):
-    from mract.vectors.format import read
+    from mract.fx.vectors import read
 
-    closed = read(c_fixed.ROOT / "vectors" / "paper-a.txt").cases[0]  # a converted hall-pid block
+    closed = read(clib.ROOT / "vectors" / "paper-a.txt").cases[0]  # a converted hall-pid block
     p = dataclasses.replace(fx.PaperAParams(**closed.params), kd=5000, kd_f=20, ad=90000, i_min=-16384)
-    c, py = c_fixed.PaperAC(p), fx.PaperAFx(p)
+    c, py = clib.PaperAC(p), fx.PaperAFx(p)
     for k in range(300):
         ins = (300 + (k * 37) % 3000, (k * 911) % 60000 - 20000)
         assert c.step(*ins) == py.step(*ins)
     with pytest.raises(fx.FxError) as err:
-        c_fixed.PaperAC(dataclasses.replace(p, arx_nk=3))
+        clib.PaperAC(dataclasses.replace(p, arx_nk=3))
     assert err.value.code == fx.E_ORDER
-    assert ctypes.sizeof(c_fixed.PaperAParamsC) == c_fixed.library().mract_fx_sizeof(0)
+    assert ctypes.sizeof(clib.PaperAParamsC) == clib.library().mract_fx_sizeof(0)
 
 
 def test_paper_c_binding_closes_the_loop_like_the_oracle(host):
@@ -83,10 +84,10 @@ def test_instruction_counts_on_cortex_m4_in_qemu():
 
     if not (shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm")):
         pytest.skip("ARM toolchain or QEMU missing (scripts/install-system-deps.sh installs them)")
-    a = c_fixed.qemu_bench("paper-a")
-    assert a == c_fixed.qemu_bench("paper-a")  # deterministic
+    a = clib.qemu_bench("paper-a")
+    assert a == clib.qemu_bench("paper-a")  # deterministic
     assert a["steps"] == 250 and 100 < a["mean"] <= a["max"] <= 500
-    m = c_fixed.qemu_bench("mract")
+    m = clib.qemu_bench("mract")
     assert m["max"] <= 1200
     # and the ARM build computes the vectors' outputs, bit for bit, on every step
-    assert a["mismatches"] == 0 and m["mismatches"] == 0 and c_fixed.qemu_bench("paper-c")["mismatches"] == 0
+    assert a["mismatches"] == 0 and m["mismatches"] == 0 and clib.qemu_bench("paper-c")["mismatches"] == 0

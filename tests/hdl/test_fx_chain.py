@@ -1,5 +1,5 @@
 """Paper A's fixed-point chain in Verilog, bit-exact against the integer oracle
-(`mract.control.fixed_point`): every row of vectors/paper-a.txt and >= 10,000 random inputs per
+(`mract.fx.oracle`): every row of vectors/paper-a.txt and >= 10,000 random inputs per
 unit (the core's shared datapath on blocks drawn over every field's declared range, its rounding
 shifter and saturation), under cocotb + Icarus."""
 

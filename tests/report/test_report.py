@@ -1,7 +1,7 @@
 from pathlib import Path
 
 from mract.experiments.registry import load_all
-from mract.report.reproduce import render_report
+from mract.reproduce import render_report
 
 
 def test_report_has_a_table_per_paper_and_marks_missing_numbers(tmp_path: Path):

@@ -63,10 +63,11 @@ def test_mract_controllers_stepped_together_equal_single_runs():
     """`MractBatch` (every run's mract controller in one compiled call a tick) against the Python
     objects: trajectories, commands and the clamp counter, with and without the hysteresis and
     creep inverses, on references that leave the identified torque range."""
+    from mract.control.batch_mract import MractBatch
+    from mract.sim.batch_loop import _batch_stepper
     from mract.control.torque import make_controller
-    from mract.sim.batch_mract import MractBatch
+    from mract.sim.signals import parse_reference
     from mract.sysid.bench import identify_bench
-    from mract.sysid.signals import parse_reference
 
     base = config.load("mra-150")
     models = identify_bench(base, arx=False)
@@ -80,7 +81,7 @@ def test_mract_controllers_stepped_together_equal_single_runs():
     cases = [(a, ref, opt, d, seed) for a in plants for ref in refs for opt in options
              for d, seed in ((0.15, None), (0.1, 5))]
     runs = [ClosedLoopRun(a, d, make(a, ref, opt), seed=seed) for a, ref, opt, d, seed in cases]
-    assert MractBatch.covers([r.controller for r in runs])
+    assert _batch_stepper([r.controller for r in runs]) is MractBatch  # the batched path, not the per-run one
     batch = simulate_closed_loop(runs)
     clamped = []
     for (a, ref, opt, d, seed), run, res in zip(cases, runs, batch):

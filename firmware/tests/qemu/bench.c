@@ -1,7 +1,7 @@
 /* Instruction counts of the library's step functions on a Cortex-M4 in QEMU (netduinoplus2).
  * With -icount shift=0 QEMU runs one instruction per virtual nanosecond and clocks TIM2 at 1 GHz,
  * so a TIM2 difference around a call is its instruction count (plus the two counter reads).
- * The inputs and expected outputs (bench_data.h, written by mract.control.c_fixed.qemu_bench) are
+ * The inputs and expected outputs (bench_data.h, written by mract.fx.clib.qemu_bench) are
  * a vector file's closed-loop case; every step's outputs are compared with the vectors. Results go
  * out by semihosting; SYS_EXIT ends QEMU. */
 #include <stdint.h>

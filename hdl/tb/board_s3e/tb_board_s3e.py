@@ -19,7 +19,7 @@ from bfm.devices import Ltc1407a, Ltc2624, Ltc6912
 from bfm.uart import UartTerminal
 from common import CLK_NS, rng
 from fxparams import golden_cases
-from mract.control import fixed_point as fx
+from mract.fx import oracle as fx
 from mract.device import frames as F
 
 

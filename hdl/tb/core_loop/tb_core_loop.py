@@ -25,7 +25,7 @@ from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import start
 from fxparams import apply, write_words
-from mract.control import fixed_point as fx
+from mract.fx import oracle as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd")
 
@@ -80,7 +80,7 @@ def run_job(dut, job: dict) -> dict:
     from mract.control.c_fixed import CFixedController
     from mract.control.torque import tracking_metrics
     from mract.sim.loop import simulate
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     act = config.load(job["config"])
     models = pickle.loads(Path(job["models"]).read_bytes())

@@ -7,7 +7,7 @@ from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import n_random, rng, start
 from fxparams import at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, words
-from mract.control import fixed_point as fx
+from mract.fx import oracle as fx
 
 
 async def settle(dut):

@@ -10,7 +10,7 @@ from cocotb.triggers import ReadOnly, RisingEdge, with_timeout
 
 from common import CLK_NS, n_random, rng, start
 from fxparams import apply, at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, write_words
-from mract.control import fixed_point as fx
+from mract.fx import oracle as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd", "integ", "d")
 LATENCY = 22   # clks per update besides the na + nb ARX products (fx_core's program)

@@ -4,7 +4,7 @@ import cocotb
 from cocotb.triggers import Timer
 
 from common import n_random, rng
-from mract.control import fixed_point as fx
+from mract.fx import oracle as fx
 
 
 @cocotb.test()

@@ -3,7 +3,7 @@
 `JointTracker` is the joint-space trajectory tracker of the MR arm: PD on the encoder angles plus
 gravity compensation g(q_enc) from the controller's own Pinocchio model (built from the URDF, not
 the plant), each joint's signed torque split over its pair by paper C's active/braking allocation
-(`mract.control.allocation.allocate_antagonistic`), the motor at the speed the safety layer allows.
+(`mract.sim.allocation.allocate_antagonistic`), the motor at the speed the safety layer allows.
 `GearedTracker` drives the stiff geared comparison arm: each joint's servo gets a speed command.
 """
 
@@ -12,11 +12,10 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-
 from numba import njit
 
 from mract.arm.model import RPM, ArmConfig, ArmModel
-from mract.control.allocation import allocate_antagonistic
+from mract.sim.allocation import allocate_antagonistic
 
 
 @njit(cache=True)

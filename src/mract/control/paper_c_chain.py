@@ -5,7 +5,7 @@ Per 1 kHz tick, as the STM32F407 firmware of paper C runs it:
 1. joint velocity from the 17-bit encoder: backward difference through a first-order filter;
 2. PI on the velocity error with a clamped integrator plus damping feedforward -> signed torque
    (the compiled `antagonistic_velocity` controller, control.controllers / sim.kernels);
-3. antagonistic allocation (paper C eq. 3, `allocation.allocate_antagonistic`): the clutch in the
+3. antagonistic allocation (paper C eq. 3, `sim.allocation.allocate_antagonistic`): the clutch in the
    torque's direction carries bias + (|T| - deadband)/k_T, clipped at the current limit, the other
    the bias;
 4. per clutch, the coil current loop a DRV8874 H-bridge needs: v = R i_ref + L di_ref/dt
@@ -23,8 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from mract.control.allocation import allocate_antagonistic
 from mract.errors import InputError
+from mract.sim.allocation import allocate_antagonistic
 
 
 @dataclass

@@ -9,6 +9,11 @@ from mract.errors import InputError
 from mract.physics.mechanics import motor_speed_limit
 from mract.sim.loop import RPM
 
+# paper C's safety figures: the kinetic-energy limit of its joint 2 tests (10 mJ), and the current it
+# energizes the clutches with (0.2 A, 15 N m)
+LAMBDA_MAX_J = 0.010
+I_MAX_A = 0.2
+
 
 @dataclass(frozen=True)
 class EnergyLimit:

@@ -30,12 +30,13 @@ from typing import Callable
 
 import numpy as np
 
-from mract.control.estimators import ArxEstimator, BenchModels, CurrentModelEstimator
+from mract.control.batch_mract import MractBatch
+from mract.control.estimators import ArxEstimator, CurrentModelEstimator
 from mract.control.pid import PID
 from mract.control.tuning import MractGains, tune_mract
 from mract.errors import InputError
 from mract.sim.layout import M_HALL0, M_TORQUE
-
+from mract.sysid.models import BenchModels
 
 # paper A's PIDs "were optimised": normalized gains tuned on the dasa-hall bench over its four references
 SENSOR_PID_GAINS = {"kp_n": 1.5, "ki_n": 3.0, "kd_n": 0.0, "tf_s": 0.002}
@@ -213,6 +214,7 @@ class MractController(_Base):
     """
 
     name = "mract"
+    batch_stepper = MractBatch  # many runs in one compiled call per tick (sim.batch_loop)
 
     def __init__(self, models, reference, motor_rpm, *, gains: MractGains | None = None,
                  hysteresis_inverse=True, creep_inverse=True):
@@ -366,7 +368,7 @@ def limits_summary(per_controller: dict) -> dict:
 
 
 class AntagonisticAllocator:
-    """(e) A signed torque command -> the two clutch currents (`allocation.allocate_antagonistic`).
+    """(e) A signed torque command -> the two clutch currents (`sim.allocation.allocate_antagonistic`).
 
     torque_per_a: the identified small-signal dT/di; bias_a keeps both fluids magnetized (so the
     remanence works for a sign flip); inside deadband_nm both hold the bias and their torques cancel.
@@ -380,7 +382,7 @@ class AntagonisticAllocator:
         self.k, self.bias, self.deadband, self.i_max = float(torque_per_a), float(bias_a), float(deadband_nm), float(i_max_a)
 
     def __call__(self, torque_nm: float) -> tuple[float, float]:
-        from mract.control.allocation import allocate_antagonistic
+        from mract.sim.allocation import allocate_antagonistic
 
         return allocate_antagonistic(float(torque_nm), self.k, self.bias, self.deadband, self.i_max)
 

@@ -1,17 +1,18 @@
-"""`mract design`, `mract sweep` and `mract fea-check`: the design tool's commands."""
+"""`mract design` and `mract fea-check`: the design tool's commands (`mract sweep` is `mract.sweep`'s)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import List, Optional
+from typing import Optional
 
 import typer
-from rich.markup import escape  # help text is rich markup: a literal [table] must be escaped
+from rich.markup import (
+    escape,  # help text is rich markup: a literal [table] must be escaped
+)
 
 from mract.errors import InputError
 
-VARIANT_S = 5.0  # chosen: typical run time of one experiment variant, for picking the default executor
 SCHEDULER_HELP = ("where evaluations run: tcp://HOST:PORT (an existing Dask cluster), 'local' (a Dask "
                   "LocalCluster here) or 'in-process'; default: in-process for small runs, LocalCluster for large")
 
@@ -25,7 +26,8 @@ def design_command(
     fea_check: bool = typer.Option(True, "--fea/--no-fea", help="compare the circuit with the FEA at the optimum"),
 ):
     """Optimize a clutch (paper B's GA); writes actuator.toml, metrics.json, figures and report.md into OUT."""
-    from mract.design import report, spec as spec_mod
+    from mract.design import report
+    from mract.design import spec as spec_mod
     from mract.design.distributed import LUMPED_EVAL_S, executor_for
     from mract.report.console import print_metrics
 
@@ -40,29 +42,6 @@ def design_command(
     print_metrics(f"design {s.name}", metrics)
     typer.echo(json.dumps({"out": str(out), "config": str(out / "actuator.toml")}))
 
-
-def sweep_command(
-    experiment: str = typer.Argument(..., help="registered experiment name"),
-    config: Optional[str] = typer.Option(None, "--config", help="actuator config or design spec the variants start from "
-                                         "(default: the experiment's)"),
-    param: List[str] = typer.Option(..., "--param", help="section.key=v1,v2,... | section.key=lo:hi:n | "
-                                    "section.key~normal(mean,sd) | section.key~uniform(lo,hi); repeat for a grid"),
-    metric: List[str] = typer.Option(..., "--metric", help="metric key(s) of the experiment to collect"),
-    out: Path = typer.Option(Path("out/sweep"), "--out", help="output directory"),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
-    samples: int = typer.Option(0, "--samples", help="Monte Carlo samples (needed with '~' parameters)"),
-    seed: int = typer.Option(0, "--seed", help="Monte Carlo seed"),
-):
-    """Run an experiment over config variants; writes sweep.csv, sweep.json and sweep.png into OUT."""
-    from mract.design import sweep
-    from mract.design.distributed import executor_for
-
-    params = [sweep.parse_param(p) for p in param]
-    plan = sweep.plan(params, samples=samples, seed=seed)
-    # each variant is a whole experiment run: count a few seconds apiece
-    with executor_for(scheduler, work_s=len(plan) * VARIANT_S) as ex:
-        table = sweep.run_sweep(experiment, config, plan, list(metric), out, ex)
-    typer.echo(json.dumps({"out": str(out), "variants": len(table)}))
 
 
 def fea_check_command(
@@ -81,10 +60,11 @@ def fea_check_command(
     """
     from mract import config as cfg
     from mract.design import geometry as geo
-    from mract.design import problem, report, spec as spec_mod
+    from mract.design import problem, report
+    from mract.design import spec as spec_mod
     from mract.design.optimize import optimize
-    from mract.experiments.registry import write_metrics
     from mract.report.console import print_metrics
+    from mract.report.metrics import write_metrics
 
     s = spec_mod.load(spec)
     given = {"--r-i-mm": r_i_mm, "--r-c-mm": r_c_mm, "--turns": turns}
@@ -123,5 +103,4 @@ def fea_check_command(
 
 def register(app: typer.Typer) -> None:
     app.command("design")(design_command)
-    app.command("sweep")(sweep_command)
     app.command("fea-check")(fea_check_command)

@@ -361,7 +361,7 @@ def report_text(spec: DesignSpec, metrics: dict, res: OptimizationResult) -> str
 def write_outputs(out: Path, spec: DesignSpec, res: OptimizationResult, pareto_res: OptimizationResult | None,
                   fea_cmp: dict | None, fea_model, config_name: str | None = None) -> dict:
     """Write actuator.toml, metrics.json, design.json, the figures and report.md into `out`."""
-    from mract.experiments.registry import write_metrics
+    from mract.report.metrics import write_metrics
 
     out.mkdir(parents=True, exist_ok=True)
     ev = res.best

@@ -15,10 +15,11 @@ from __future__ import annotations
 import ctypes
 from contextlib import contextmanager
 
-from mract.control.c_fixed import CFixedMract, CFixedPaperA, PaperCController, mract_block
-from mract.control.fixed_point import I_FRAC, TQ_FRAC, W16, to_q
+from mract.control.c_fixed import CFixedMract, CFixedPaperA, PaperCController
 from mract.device import frames as F
 from mract.device.bench import DeviceBench, DeviceError
+from mract.fx.clib import mract_block
+from mract.fx.oracle import I_FRAC, TQ_FRAC, W16, to_q
 from mract.sim.layout import M_HALL0
 
 CHAIN = F.CHAINS["paper-a"]

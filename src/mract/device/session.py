@@ -31,7 +31,7 @@ def _derived_controller(chain, act, models, ref, tuned: dict | None = None):
     antagonistic velocity controller (`paper_c_gains`)."""
     from mract.control.c_fixed import CFixedMract, CFixedPaperA
     from mract.control.cli import controller_options
-    from mract.control.fixed_point import paper_c_from_gains
+    from mract.fx.oracle import paper_c_from_gains
 
     if chain == "paper-c":
         return paper_c_from_gains(paper_c_gains(act, ref))
@@ -52,7 +52,7 @@ def paper_c_setup(act, vref):
     with safe-energy's energy bound and clutch current."""
     from mract.control.controllers import antagonistic_velocity
     from mract.control.paper_c_chain import gains_from_velocity
-    from mract.experiments.safe_energy import I_MAX_A, LAMBDA_MAX_J, EnergyLimit
+    from mract.control.safety import I_MAX_A, LAMBDA_MAX_J, EnergyLimit
 
     ctrl = antagonistic_velocity(rate_hz=act.control.rate_Hz, motor_rpm=EnergyLimit(LAMBDA_MAX_J).motor_rpm(act),
                                  reference=vref, i_max_a=I_MAX_A)
@@ -74,8 +74,8 @@ def run_bench(device: str, controller: Path | None, config_ref: str | None, refe
     import pandas as pd
 
     from mract import config
+    from mract.sim.signals import parse_reference
     from mract.sysid.bench import identify_bench
-    from mract.sysid.signals import parse_reference
 
     if not (duration_s > 0):
         raise InputError("--duration", duration_s, "a positive number of seconds")
@@ -168,7 +168,7 @@ def _lockstep(dev, chain, act, models, ref, duration_s, words, clutch, progress)
 
 
 def _free_running(dev, ref, duration_s, chain, words, clutch, progress) -> dict:
-    from mract.control.fixed_point import to_q
+    from mract.fx.oracle import to_q
 
     frac = DEFAULTS[chain][2]
 

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from mract.device import frames as F
 from mract.device.bench import DeviceBench, DeviceError
-from mract.vectors.format import read
+from mract.fx.vectors import read
+
 
 def case_words(params: dict) -> list[int]:
     words: list[int] = []

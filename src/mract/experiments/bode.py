@@ -22,13 +22,19 @@ from pathlib import Path
 import numpy as np
 
 from mract import config
-from mract.sysid.bench import identify_bench
-from mract.control.torque import limits_summary, make_controller, sine_response, tracking_metrics
-from mract.experiments.registry import register, write_metrics
+from mract.control.torque import (
+    limits_summary,
+    make_controller,
+    sine_response,
+    tracking_metrics,
+)
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 from mract.sim.layout import M_TORQUE
 from mract.sim.loop import simulate
-from mract.sysid.signals import parse_reference
+from mract.sim.signals import parse_reference
+from mract.sysid.bench import identify_bench
 
 AMPLITUDES_NM, OFFSET_NM = (0.5, 2.0, 5.0, 10.0), 20.0
 CONTROLLERS = ("sensor-pid", "hall-pid", "model-reference-ff", "mract")  # the float controllers on mra-150

@@ -29,8 +29,9 @@ from mract.arm.figures import animate, speeds_vs_bounds
 from mract.arm.loop import Contact, simulate_arm
 from mract.arm.model import ArmModel, load_arm
 from mract.arm.safety import safe_motor_rpm, workspace_poses
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 
 POSE = np.array([-0.3, 0.8, 0.6, 0.3, 0.0])  # chosen: tool reaching forward ~0.8 m; base joint starts at -0.3 rad
 SWEEP_RAD_S = 2.0  # chosen: commanded base-joint speed of the task

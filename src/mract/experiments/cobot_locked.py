@@ -26,8 +26,9 @@ from mract.arm.loop import simulate_arm
 from mract.arm.model import ArmModel, load_arm
 from mract.arm.safety import energy_limited_motor_rpm
 from mract.experiments import safe_energy, torque_velocity
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 
 DEG = 180.0 / math.pi
 JOINT = 1  # joint 2

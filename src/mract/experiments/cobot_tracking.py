@@ -23,7 +23,8 @@ from mract.arm.control import JointTracker
 from mract.arm.figures import animate, speeds_vs_bounds
 from mract.arm.loop import simulate_arm
 from mract.arm.model import RPM, ArmModel, load_arm
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
+from mract.report.metrics import write_metrics
 
 DURATION_S = 6.0
 POSE = np.array([0.0, 0.4, 0.8, 0.3, 0.0])  # chosen: mid-workspace centre of the motion

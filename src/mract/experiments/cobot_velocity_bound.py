@@ -22,9 +22,10 @@ from mract.arm.control import OpenLoop
 from mract.arm.figures import animate, speeds_vs_bounds
 from mract.arm.loop import Contact, simulate_arm
 from mract.arm.model import RPM, ArmModel, load_arm
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
 from mract.report.console import progress
+from mract.report.metrics import write_metrics
 
 RUNS = 1000
 DURATION_S = 1.0

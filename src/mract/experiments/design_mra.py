@@ -13,7 +13,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
+from mract.report.metrics import write_metrics
 
 
 @register("design-mra", default_config="mra-150-spec", paper="B", config_kind="design-spec",

@@ -39,8 +39,10 @@ import numpy as np
 from mract import config
 from mract.device import frames as F
 from mract.errors import InputError
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
+from mract.sim.signals import PAPER_A_REFERENCES as REFERENCES
 
 ROOT = Path(__file__).resolve().parents[3]
 TARGETS = ROOT / "firmware" / "targets"
@@ -49,12 +51,6 @@ VECTORS = ROOT / "vectors"
 FLASH_TARGET, RAM_TARGET = 32 * 1024, 8 * 1024
 INSN_TARGETS = {"paper-a": 500, "mract": 1500}
 CHAIN_NAMES = ("paper-a", "mract", "paper-c")
-REFERENCES = {  # hall-tracking's references
-    "square": "square:amp=2,offset=5,freq=0.5",
-    "sine-1hz": "sine:amp=2,offset=5,freq=1",
-    "sine-5hz": "sine:amp=2,offset=5,freq=5",
-    "multisine": "multisine:amp=2,offset=5,seed=3",
-}
 SKIP_S = 0.5
 MRACT_REFERENCE = "sine:amp=1,offset=4,freq=2"  # within dasa-hall's identified range
 PAPER_C_REFERENCE = "square:amp=0.06,offset=0,freq=2"  # rad/s
@@ -176,7 +172,7 @@ def _mract_fil(act, models, dev, duration_s: float) -> dict:
     """The mract chain closing the torque bench: float `mract`, SIL and QEMU (module docstring, 5)."""
     from mract.control.torque import run_tracking
     from mract.device.fil import run_tracking_on_device
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     ref = parse_reference(MRACT_REFERENCE)
     flt = run_tracking(act, models, "mract", ref, duration_s, skip_s=SKIP_S)[1]
@@ -197,7 +193,7 @@ def _paper_c_fil(dev, duration_s: float) -> dict:
     from mract.device.session import paper_c_setup
     from mract.sim.layout import M_QD_TRUE
     from mract.sim.loop import RPM, simulate
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     act = config.as_antagonistic_pair(config.load("antagonistic-joint"))
     vref = parse_reference(PAPER_C_REFERENCE)
@@ -221,7 +217,7 @@ def _paper_c_fil(dev, duration_s: float) -> dict:
 
 def _oracle_matches(ctrl) -> bool:
     """The device's (t_s, t_hat, i_cmd) on every tick equal the Python oracle fed the same samples."""
-    from mract.control.fixed_point import PaperAFx
+    from mract.fx.oracle import PaperAFx
 
     fx = PaperAFx(ctrl.params)
     return all(tuple(fx.step(code, r)) == tuple(outs) for code, r, *outs in ctrl.log)
@@ -247,8 +243,8 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
     from mract.device.bench import open_device
     from mract.device.fil import run_tracking_on_device
     from mract.device.verify import run_vectors
+    from mract.sim.signals import parse_reference
     from mract.sysid.bench import identify_bench
-    from mract.sysid.signals import parse_reference
 
     act = config.load(config_ref or "dasa-hall")
     build = (out / "build").resolve()

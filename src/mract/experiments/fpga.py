@@ -13,8 +13,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 
 KEYS = ("latency_cycles", "luts", "ffs", "mult18x18", "bram", "fmax_mhz_ice40")
 

@@ -21,11 +21,13 @@ import numpy as np
 from mract import config
 from mract.control.torque import run_tracking
 from mract.errors import InputError
-from mract.experiments.hall_tracking import REFERENCES, SKIP_S
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.hall_tracking import SKIP_S
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
+from mract.sim.signals import PAPER_A_REFERENCES as REFERENCES
+from mract.sim.signals import parse_reference
 from mract.sysid.bench import identify_bench
-from mract.sysid.signals import parse_reference
 
 DURATION_S = 4.0
 TOLERANCE = 0.05  # the target: RTL RMSE within 5 % of the float controller's

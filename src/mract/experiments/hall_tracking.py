@@ -14,22 +14,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 from mract import config
-from mract.sysid.bench import identify_bench
 from mract.control.torque import limits_summary
 from mract.device.fil import device_tracking
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
-from mract.sysid.signals import parse_reference
+from mract.report.metrics import write_metrics
+from mract.sim.signals import PAPER_A_REFERENCES as REFERENCES
+from mract.sim.signals import parse_reference
+from mract.sysid.bench import identify_bench
 
-# chosen: paper A does not state amplitudes; 3..7 N m on the 10 N m clutch
-REFERENCES = {
-    "square": "square:amp=2,offset=5,freq=0.5",
-    "sine-1hz": "sine:amp=2,offset=5,freq=1",
-    "sine-5hz": "sine:amp=2,offset=5,freq=5",
-    "multisine": "multisine:amp=2,offset=5,seed=3",
-}
 CONTROLLERS = ("sensor-pid", "hall-pid", "mract")
 DURATION_S, SKIP_S = 4.0, 0.5
 

@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from mract import config
-from mract.sysid.bench import identify_bench, identify_hall_arx
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 from mract.sim.layout import M_HALL0, M_TORQUE
 from mract.sim.loop import simulate
-from mract.sysid.signals import parse_reference
+from mract.sim.signals import parse_reference
+from mract.sysid.bench import identify_bench, identify_hall_arx
 
 DURATION_S = 10.0
 NA = NB = 2  # chosen: paper A does not state its ARX order

@@ -24,8 +24,9 @@ import numpy as np
 import pandas as pd
 
 from mract.errors import InputError
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 from mract.sysid import arx_multi
 from mract.sysid.data import load_logged
 from mract.sysid.device_models import fit_device, nrmse, poly_baseline

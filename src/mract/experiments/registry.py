@@ -8,7 +8,6 @@ report's table of our numbers beside the papers'.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -72,9 +71,3 @@ def load_all() -> dict[str, Experiment]:
     import mract.experiments  # noqa: F401  (the package imports its modules)
 
     return REGISTRY
-
-
-def write_metrics(out: Path, metrics: dict) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True, default=float) + "\n")
-    return metrics

@@ -32,8 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from mract import config
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 
 CASES = ("reference", "designed", "perturbed", "mismatch")
 PERTURBED = ("coil.inductance_H", "coil.resistance_ohm", "field.eddy_time_constant_s", "field.creep_fraction",
@@ -74,10 +75,14 @@ def perturbed_config(act, factors: dict):
 def _plant_runs(act, models, gains) -> list:
     """The closed-loop runs of one plant: (duration_s, controller, keep), keep(result) -> the numbers
     its metrics need, so a batch holds few results at a time."""
-    from mract.control.torque import make_controller, saturated_fractions, tracking_metrics
+    from mract.control.torque import (
+        make_controller,
+        saturated_fractions,
+        tracking_metrics,
+    )
     from mract.experiments.bode import response_point, response_runs
     from mract.sim.layout import M_TORQUE
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     const = lambda t: np.full_like(np.asarray(t, float), DEMAND_NM)  # noqa: E731
     sine, step = parse_reference(SINE), parse_reference(STEP)

@@ -28,18 +28,17 @@ import numpy as np
 
 from mract import config
 from mract.control.controllers import antagonistic_velocity
-from mract.control.safety import EnergyLimit
-from mract.experiments.registry import register, write_metrics
+from mract.control.safety import I_MAX_A, LAMBDA_MAX_J, EnergyLimit
+from mract.experiments.registry import register
 from mract.physics.mechanics import kinetic_energy
 from mract.report import figures
+from mract.report.metrics import write_metrics
 from mract.sim.loop import simulate
 
-LAMBDA_MAX_J = 0.010
 DURATION_S = 120.0
 DEVICE_DURATION_S = 47.0  # chosen: through the first push (44 .. 45.6 s) and its braking
 RECIPROCATE_DEG_S = 3.5
 HALF_PERIOD_S = 10.0  # chosen: +-17.5 deg strokes, like the reciprocation of paper C Fig. 10
-I_MAX_A = 0.2  # paper C energizes the clutches up to 0.2 A (15 N m)
 # (start s, duration s, peak N m): half-sine pushes; peaks chosen (by bisection, offline) so the
 # joint reaches the paper's -24, -24 and +39 deg/s against 0.2 A of braking
 DISTURBANCES = ((44.0, 1.6, -17.77), (64.0, 1.6, -17.77), (94.0, 1.6, 18.80))

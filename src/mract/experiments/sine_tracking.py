@@ -12,12 +12,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from mract import config
-from mract.sysid.bench import identify_bench
 from mract.control.torque import limits_summary, run_tracking
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 from mract.sim.layout import M_TORQUE
-from mract.sysid.signals import parse_reference
+from mract.sim.signals import parse_reference
+from mract.sysid.bench import identify_bench
 
 AMP_NM, OFFSET_NM = 4.0, 20.0
 FREQS = ("0.5", "2.5", "5", "10")

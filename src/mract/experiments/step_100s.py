@@ -9,7 +9,7 @@ time constants), with `_true` twins against the plant's torque and the whole-run
 Paper B's Fig. 7c: the current of (c) "surges to a high value" at the step and then "exhibits a
 creep-like decay before settling to a lower steady-state value", the model's compensation of the
 fluid's torque creep. Here the model carries the slow field part identified from a long current step
-(`mract.control.estimators.identify_creep`), so the PID on the model lowers the current as the model's
+(`mract.sysid.bench.identify_creep`), so the PID on the model lowers the current as the model's
 field creeps up. Per controller, from the commanded current i(t):
 
 * `current_peak_over_final` = max i / i_final, i_final the mean over the last 10 % of the run;
@@ -38,13 +38,14 @@ from pathlib import Path
 import numpy as np
 
 from mract import config
-from mract.sysid.bench import identify_bench
 from mract.control.torque import limits_summary
 from mract.device.fil import device_tracking
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 from mract.sim.layout import M_TORQUE
-from mract.sysid.signals import parse_reference
+from mract.sim.signals import parse_reference
+from mract.sysid.bench import identify_bench
 
 STEP_NM, T_STEP_S, SETTLE_S, DURATION_S = 40.0, 0.5, 2.0, 100.0
 CONTROLLERS = ("model-reference-ff", "mract")

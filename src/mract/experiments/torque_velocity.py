@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from mract import config
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
+from mract.report.metrics import write_metrics
 from mract.sim.loop import RPM, simulate
 
 CURRENT_A = 0.2

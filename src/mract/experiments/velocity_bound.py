@@ -27,9 +27,10 @@ import numpy as np
 
 from mract import config
 from mract.design.distributed import BatchPlan, executor_for, map_batches
-from mract.experiments.registry import register, write_metrics
+from mract.experiments.registry import register
 from mract.report import figures
 from mract.report.console import progress
+from mract.report.metrics import write_metrics
 from mract.sim import batch as B
 from mract.sim.loop import simulate
 from mract.sim.plant import static_torque

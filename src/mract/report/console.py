@@ -30,6 +30,20 @@ def print_metrics(name: str, metrics: dict) -> None:
     console.print(table)
 
 
+def print_table(title: str, rows: list[tuple[str, str]], warnings: list[str] = ()) -> None:
+    """A two-column (quantity, value) table on the terminal, then each warning on stderr."""
+    import sys
+
+    table = Table(title=Text(title))
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for k, v in rows:
+        table.add_row(Text(k), Text(v))
+    console.print(table)
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+
+
 def progress(description: str):
     """A rich progress bar; use as `with progress("runs") as bar: ... bar(done, total)`."""
     from contextlib import contextmanager

@@ -5,7 +5,8 @@ checks and unboxes some twenty arguments, which costs more than the tick's ten p
 the runs of a batch (each with its own config, controller, seed and duration) are stacked along a
 batch axis, one parameter and state row per run, and one compiled call per tick steps every run
 still going (`_step_tick`: `kernels.run_ticks` on run r's rows, then the next tick's sensor
-reading), while the Python controllers, one object per run, are stepped between the calls.
+reading), while the Python controllers, one object per run, are stepped between the calls, or, where
+their class declares a `batch_stepper` (mract's controller: `control.batch_mract`), all in one compiled call.
 
 Each run goes through the same compiled `run_ticks` and `measure` as the one-run path, with every
 argument a run-time value, so its log, measurements and commands are bit for bit those of
@@ -26,7 +27,6 @@ from mract.config import Actuator
 from mract.errors import InputError, check_memory
 from mract.sim import kernels as K
 from mract.sim import layout as L
-from mract.sim.batch_mract import MractBatch
 from mract.sim.loop import RPM, SimResult, draw_noise, simulate
 from mract.sim.plant import build, set_initial
 
@@ -72,6 +72,16 @@ def _step_tick(n_active, gp, gs, cp, cs, preisach, bouc_wen, i_cmd, motor_cmd, t
                         noise[r], meas[r], tick, one, log[r], log_every[r], kind, dummy, dummy, dummy)
         if tick + 1 < n_ticks[r]:
             K.measure(gp[r], gs[r], cp[r], cs[r], noise[r], meas[r], tick + 1)
+
+
+def _batch_stepper(ctrls):
+    """The batched implementation that the controllers' class itself declares (`batch_stepper`:
+    constructed from the controllers, their tick times and per-run tick counts, stepping them all in
+    one compiled call per tick), when every run has a controller of exactly that class; else None
+    (a subclass may change `step`, so it does not inherit the batched one)."""
+    cls = type(ctrls[0])
+    stepper = cls.__dict__.get("batch_stepper")
+    return stepper if stepper is not None and all(type(c) is cls for c in ctrls) else None
 
 
 def _signature(plant, act: Actuator) -> tuple:
@@ -150,7 +160,8 @@ def _run_group(runs: list[ClosedLoopRun], plants: list) -> list[SimResult]:
         if hasattr(c, "reset"):
             c.reset()
     t_tick = np.arange(n_max) * dt * m
-    vec = MractBatch(ctrls, t_tick, tick_of) if MractBatch.covers(ctrls) else None
+    stepper = _batch_stepper(ctrls)
+    vec = stepper(ctrls, t_tick, tick_of) if stepper is not None else None
     if vec is not None:
         over = np.abs(vec.motor_rpm) > np.array(limits)
         if over.any():

@@ -14,7 +14,7 @@ from mract.errors import InputError
 
 
 def _currents(text: str, count: int):
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     parts = [p for p in text.split(";") if p.strip()]
     if not 1 <= len(parts) <= 2:
@@ -36,7 +36,7 @@ def _currents(text: str, count: int):
 def _signal(text: Optional[str], field: str):
     if text is None:
         return None
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     try:
         value = float(text)
@@ -63,9 +63,9 @@ def simulate_command(
     """Simulate an actuator open loop; writes simulation.parquet, metrics.json and simulation.png
     (and thermal.parquet for a config with a \\[thermal] table)."""
     from mract import config as cfg
-    from mract.experiments.registry import write_metrics
     from mract.report import figures
     from mract.report.console import print_metrics
+    from mract.report.metrics import write_metrics
     from mract.sim.loop import simulate
 
     act = cfg.load(config)

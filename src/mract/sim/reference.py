@@ -12,12 +12,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mract.config import Actuator
-from mract.control.allocation import allocate_antagonistic
 from mract.physics import clutch as law
 from mract.physics import fluid, mechanics, sensors
 from mract.physics.coil import CurrentAmplifier, coil_step
 from mract.physics.hysteresis import bouc_wen_step, preisach_grid, preisach_step
 from mract.sim import kernels as K
+from mract.sim.allocation import allocate_antagonistic
 from mract.sim.layout import M_HALL0, M_I0, M_Q, M_QD_TRUE, M_TORQUE, MEAS_NAMES
 from mract.sim.plant import viscous_coefficient, yield_coefficient
 

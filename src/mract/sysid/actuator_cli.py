@@ -15,10 +15,9 @@ from typing import Optional
 import typer
 
 from mract.errors import InputError
-from mract.sysid.cli import _print_table, identify_app
+from mract.report.console import print_table
 
 
-@identify_app.command("actuator")
 def actuator_command(
     log: Path = typer.Argument(..., help="bench log (CSV/Parquet) with columns t_s, i_cmd_A, i_meas_A, hall_V, "
                                          "torque_Nm, q_enc_rad, motor_rpm"),
@@ -56,4 +55,4 @@ def actuator_command(
     rows = [(k, f"{v:.6g}") for k, v in fit.params.items()]
     rows += [(f"NRMSE validation {k}", f"{v:.4g}") for k, v in fit.nrmse_validation.items()]
     rows.append(("written", str(out)))
-    _print_table(f"actuator from {log.name}", rows, fit.warnings)
+    print_table(f"actuator from {log.name}", rows, fit.warnings)

@@ -30,11 +30,15 @@ from typing import Protocol
 import numpy as np
 from scipy.signal import lfilter
 
-from mract.control.estimators import BenchModels, BinghamHallEstimator, MonotoneMap, StaticHallEstimator
 from mract.errors import InputError
 from mract.sim.layout import M_HALL0, M_I0, M_TORQUE, MEAS_NAMES
 from mract.sysid.arx import ArxModel
-
+from mract.sysid.models import (
+    BenchModels,
+    BinghamHallEstimator,
+    MonotoneMap,
+    StaticHallEstimator,
+)
 
 # --------------------------------------------------------------------------------------------------
 # what a rig records, and the bench that records it
@@ -439,8 +443,8 @@ def identify_hall_arx(bench, v0_V: float, *, sweep: SweepData | None = None, off
     """Paper A section IV: drive a multi-sine current (footnote 1: 10 sinusoids, 2-5 Hz), fit the static
     estimator T_s = k (V - V0) and then the ARX model T(t) from T_s (eq. 6, nk = 1) by least squares.
     """
+    from mract.sim.signals import parse_reference
     from mract.sysid.arx import fit_arx
-    from mract.sysid.signals import parse_reference
 
     bench = as_bench(bench)
     lim = bench.current_limit_A

@@ -21,6 +21,7 @@ import numpy as np
 import typer
 
 from mract.errors import InputError
+from mract.report.console import print_table
 
 identify_app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                            help="Identify models (ARX of paper A eq. 6, hysteresis, MR device models, the actuator) "
@@ -46,20 +47,6 @@ def _check_split(split: float, save: Optional[Path] = None, residuals: Optional[
         raise InputError("--residuals", str(residuals), "a .png file name")
 
 
-def _print_table(title: str, rows: list[tuple[str, str]], warnings: list[str] = ()) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    table = Table(title=title)
-    table.add_column("quantity")
-    table.add_column("value", justify="right")
-    for k, v in rows:
-        table.add_row(k, v)
-    Console().print(table)
-    for w in warnings:
-        typer.echo(f"warning: {w}", err=True)
-
-
 def _fit_pct(n: float) -> float:
     return 100.0 * (1.0 - n) if math.isfinite(n) else -math.inf
 
@@ -71,7 +58,7 @@ def _report(out: dict, as_json: bool, title: str, rows: list[tuple[str, str]]) -
     rows = rows + [("NRMSE fit", f"{out['nrmse_fit']:.4g}"), ("NRMSE validation", f"{out['nrmse_validation']:.4g}"),
                    ("fit % validation", f"{out['fit_percent_validation']:.2f}"), ("validated on", out["validation"]),
                    ("dt [s]", f"{out['dt']:.6g}")]
-    _print_table(title, rows, out["warnings"])
+    print_table(title, rows, out["warnings"])
 
 
 def _validation_fields(nfit, nval, n_fit, n_val, how, dt) -> dict:
@@ -362,12 +349,14 @@ def predict_command(
         typer.echo(json.dumps(summary, indent=2))
         return
     rows = [(k, f"{v:.4g}" if isinstance(v, float) else str(v)) for k, v in summary.items()]
-    _print_table(f"prediction {model.name}", rows)
+    print_table(f"prediction {model.name}", rows)
 
 
 def register(app: typer.Typer) -> None:
     """Add ``identify`` (arx, hysteresis, device, actuator) and ``predict`` to the main ``mract`` app."""
-    from mract.sysid import actuator_cli  # noqa: F401  (adds `identify actuator` to identify_app)
+    from mract.sysid.actuator_cli import actuator_command
+
+    identify_app.command("actuator")(actuator_command)
 
     app.add_typer(identify_app, name="identify")
     app.command("predict")(predict_command)

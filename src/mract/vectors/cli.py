@@ -17,7 +17,8 @@ vectors_app = typer.Typer(help="Golden vectors of the fixed-point controller cha
 def generate_command(out: Path = typer.Option(Path("vectors"), "--out", help="output directory"),
                      chain: Optional[str] = typer.Option(None, "--chain", help="one chain (default: all)")):
     """Regenerate vectors/<chain>.txt from the Python oracle (closed-loop runs and edge cases)."""
-    from mract.vectors.generate import CHAINS, generate
+    from mract.fx.vectors import CHAINS
+    from mract.vectors.generate import generate
 
     if chain is not None and chain not in CHAINS:
         raise InputError("--chain", chain, "one of " + ", ".join(CHAINS))

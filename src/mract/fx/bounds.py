@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from mract.control import fixed_point as fx
+from mract.fx import oracle as fx
 
 M_T_ASSUMED = 2.0
 

@@ -3,16 +3,15 @@ twin (control.paper_c_chain) against the compiled velocity controller it mirrors
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mract.control import fixed_point as fx
-from mract.vectors.format import read
-
-from pathlib import Path
+from mract.fx import oracle as fx
+from mract.fx.vectors import read
 
 VECTORS = Path(__file__).resolve().parents[2] / "vectors"
 NAMES = [f.name for f in dataclasses.fields(fx.PaperCParams)]
@@ -101,11 +100,11 @@ def test_velocity_and_allocation_within_the_bounds_in_closed_loop():
     the float twin's velocity estimate, fed the same encoder counts, and its allocation, fed the
     integer chain's torque, stay within fx_bounds.paper_c_bounds."""
     from mract import config
-    from mract.control.allocation import allocate_antagonistic
     from mract.control.c_fixed import PaperCController
     from mract.control.controllers import antagonistic_velocity
-    from mract.control.fx_bounds import paper_c_bounds
     from mract.control.paper_c_chain import PaperCFloat, gains_from_velocity
+    from mract.fx.bounds import paper_c_bounds
+    from mract.sim.allocation import allocate_antagonistic
     from mract.sim.loop import RPM, simulate
 
     act = config.as_antagonistic_pair(config.load("antagonistic-joint"))

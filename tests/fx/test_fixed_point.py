@@ -1,4 +1,4 @@
-"""The fixed-point oracle (`mract.control.fixed_point`): primitives, validation, full-range safety,
+"""The fixed-point oracle (`mract.fx.oracle`): primitives, validation, full-range safety,
 and closed-loop agreement with the float controller it was converted from."""
 
 import dataclasses
@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mract.control import fixed_point as fx
 from mract.errors import InputError
+from mract.fx import oracle as fx
 
 
 def test_rshr_rounds_half_away_from_zero():

@@ -29,6 +29,15 @@ import numpy as np
 
 from mract.errors import InputError
 
+# Paper A's four tracking references on the dasa-hall bench (hall-tracking, the fixed-point vectors, the
+# firmware and FPGA runs). Chosen here: paper A does not state amplitudes; 3..7 N m on the 10 N m clutch.
+PAPER_A_REFERENCES = {
+    "square": "square:amp=2,offset=5,freq=0.5",
+    "sine-1hz": "sine:amp=2,offset=5,freq=1",
+    "sine-5hz": "sine:amp=2,offset=5,freq=5",
+    "multisine": "multisine:amp=2,offset=5,seed=3",
+}
+
 # --------------------------------------------------------------------------------------------------
 # signal functions
 

@@ -1,5 +1,6 @@
 """mract's controller (`control.torque.MractController`) for a whole batch of runs in one compiled call
-per tick, instead of one Python method call per run.
+per tick, instead of one Python method call per run: `MractController.batch_stepper`, which
+`sim.batch_loop` uses when every run of a batch has an `MractController`.
 
 Once the closed-loop runs of a batch share one kernel call per tick (`sim.batch_loop`), the Python
 controllers are what is left: some twenty microseconds per run and tick. `_step` runs the
@@ -14,8 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-from mract.control.torque import MractController
 
 # per-run parameters p[b, P_*]
 (P_DT, P_T_LO, P_T_HI, P_HYST, P_TAU_E, P_TAU_D, P_F, P_DECAY_C, P_A_F, P_A_H, P_I_MAX, P_KP, P_KI, P_PID_DT,
@@ -116,10 +115,6 @@ def _step(p, s, mx, my, mn, refs, tick, hall, active, out):
 
 class MractBatch:
     """The MractControllers of a batch (after their reset), stepped together; see the module docstring."""
-
-    @staticmethod
-    def covers(ctrls) -> bool:
-        return all(type(c) is MractController for c in ctrls)
 
     def __init__(self, ctrls: list, t_tick: np.ndarray, ticks: np.ndarray):
         n = len(ctrls)

@@ -5,10 +5,11 @@ from pathlib import Path
 
 import pytest
 
-from mract.control import fixed_point as fx
 from mract.errors import InputError
-from mract.vectors import format as vfmt
-from mract.vectors.generate import CHAINS, generate
+from mract.fx import oracle as fx
+from mract.fx import vectors as vfmt
+from mract.fx.vectors import CHAINS
+from mract.vectors.generate import generate
 
 VECTORS = Path(__file__).resolve().parents[2] / "vectors"
 

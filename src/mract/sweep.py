@@ -1,4 +1,6 @@
-"""Parameter and Monte Carlo sweeps of any experiment metric over config values.
+"""`mract sweep`: parameter and Monte Carlo sweeps of any experiment metric over config values.
+
+It runs registered experiments, so it sits above them (beside `mract.reproduce`).
 
 Each variant is the experiment's config with some ``section.key`` values replaced (through
 `Actuator.replace`, or `DesignSpec.replace` when the config is a design spec, so the variant is
@@ -27,11 +29,14 @@ import tempfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import List, Optional
 
 import numpy as np
+import typer
 
 from mract import config as cfg
 from mract.design import spec as spec_mod
+from mract.design.cli import SCHEDULER_HELP
 from mract.errors import InputError
 
 VARIANTS_PER_BATCH = 8  # chosen: an experiment without a batch plan runs whole; a few a task keep Dask's overhead small
@@ -253,3 +258,36 @@ def _plot(out: Path, rows: list[dict], keys: list[str], metrics: list[str]) -> N
             a.set_xlabel(m)
         a.set_ylabel(m)
     figures.save(fig, out / "sweep.png")
+
+
+# ---------------------------------------------------------------------------------------------
+# the command
+
+VARIANT_S = 5.0  # chosen: typical run time of one experiment variant, for picking the default executor
+
+
+def sweep_command(
+    experiment: str = typer.Argument(..., help="registered experiment name"),
+    config: Optional[str] = typer.Option(None, "--config", help="actuator config or design spec the variants start from "
+                                         "(default: the experiment's)"),
+    param: List[str] = typer.Option(..., "--param", help="section.key=v1,v2,... | section.key=lo:hi:n | "
+                                    "section.key~normal(mean,sd) | section.key~uniform(lo,hi); repeat for a grid"),
+    metric: List[str] = typer.Option(..., "--metric", help="metric key(s) of the experiment to collect"),
+    out: Path = typer.Option(Path("out/sweep"), "--out", help="output directory"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+    samples: int = typer.Option(0, "--samples", help="Monte Carlo samples (needed with '~' parameters)"),
+    seed: int = typer.Option(0, "--seed", help="Monte Carlo seed"),
+):
+    """Run an experiment over config variants; writes sweep.csv, sweep.json and sweep.png into OUT."""
+    from mract.design.distributed import executor_for
+
+    params = [parse_param(p) for p in param]
+    variants = plan(params, samples=samples, seed=seed)
+    # each variant is a whole experiment run: count a few seconds apiece
+    with executor_for(scheduler, work_s=len(variants) * VARIANT_S) as ex:
+        table = run_sweep(experiment, config, variants, list(metric), out, ex)
+    typer.echo(json.dumps({"out": str(out), "variants": len(table)}))
+
+
+def register(app) -> None:
+    app.command("sweep")(sweep_command)

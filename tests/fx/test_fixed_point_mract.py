@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mract.control import fixed_point as fx
-from mract.vectors.format import read
+from mract.fx import oracle as fx
+from mract.fx.vectors import read
 
 VECTORS = Path(__file__).resolve().parents[2] / "vectors"
 
@@ -74,7 +74,7 @@ def mra():
 @pytest.mark.parametrize("text", ["sine:amp=4,offset=20,freq=5", "square:amp=5,offset=20,freq=0.5"])
 def test_closed_loop_rmse_within_5_percent_of_float_mract(mra, text):
     from mract.control.torque import run_tracking
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     act, models = mra
     ref = parse_reference(text)
@@ -86,7 +86,7 @@ def test_closed_loop_rmse_within_5_percent_of_float_mract(mra, text):
 def test_c_library_and_oracle_close_the_same_loop(mra):
     from mract.control.c_fixed import CFixedController
     from mract.sim.loop import simulate
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     act, models = mra
     ref = parse_reference("sine:amp=4,offset=20,freq=5")
@@ -101,7 +101,7 @@ def test_c_library_and_oracle_close_the_same_loop(mra):
 def test_step_100s_reference_within_5_percent_of_float_mract(mra):
     """step-100s's 40 N m step (the first seconds) with the mract chain in fixed point."""
     from mract.control.torque import run_tracking
-    from mract.sysid.signals import parse_reference
+    from mract.sim.signals import parse_reference
 
     act, models = mra
     ref = parse_reference("step:amp=40,t0=0.5")
@@ -116,8 +116,8 @@ def test_reference_map_within_its_bound(mra):
     import numpy as np
 
     from mract.control.c_fixed import CFixedController
-    from mract.control.fx_bounds import map_inverse_bound
-    from mract.sysid.signals import parse_reference
+    from mract.fx.bounds import map_inverse_bound
+    from mract.sim.signals import parse_reference
 
     act, models = mra
     c = CFixedController(models, parse_reference("sine:amp=4,offset=20,freq=5"), act.motor.speed_rpm, chain="mract",
@@ -142,8 +142,8 @@ def _open_loop(models, refs, codes):
     import numpy as np
 
     from mract.control.c_fixed import CFixedMract
-    from mract.control.fx_bounds import MractBound
     from mract.control.torque import MractController
+    from mract.fx.bounds import MractBound
 
     n, dt = len(refs), models.dt
     ref = lambda t: refs[np.minimum(np.round(np.asarray(t) / dt).astype(int), n - 1)]

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from mract.control import fixed_point as fx
-from mract.control.fx_bounds import CoilBound, PaperCBound
 from mract.control.paper_c_chain import PaperCFloat, gains_from_velocity
+from mract.fx import oracle as fx
+from mract.fx.bounds import CoilBound, PaperCBound
 
 N = 2000
 PC_SCALE = dict(vel=2 ** -24, torque=2 ** -16, i0_ref=2 ** -14, i1_ref=2 ** -14, duty0=2 ** -14, duty1=2 ** -14,

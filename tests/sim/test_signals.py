@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mract.errors import InputError
-from mract.sysid import signals as sg
-from mract.sysid.signals import KINDS, Reference, parse_reference
+from mract.sim import signals as sg
+from mract.sim.signals import KINDS, Reference, parse_reference
 
 
 def test_multisine_has_ten_components_in_band_and_is_seeded():

@@ -23,6 +23,8 @@ from pathlib import Path
 
 from mract.errors import InputError
 
+CHAINS = ("paper-a", "paper-c", "coil", "mract")  # one file vectors/<chain>.txt each, in this order
+
 
 @dataclass
 class Case:
