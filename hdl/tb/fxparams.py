@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import random
 
-from mract.fx import oracle as fx
 from mract.fpga.sim import ROOT
+from mract.fx import oracle as fx
 from mract.fx import vectors as vformat
 
 VECTORS = ROOT / "vectors" / "paper-a.txt"

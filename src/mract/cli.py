@@ -121,9 +121,7 @@ def _register_subcommands() -> None:
                 raise
             continue
         mod.register(app)
-    from mract import (
-        sweep,  # a top-level module: it runs experiments, so it sits above them
-    )
+    from mract import sweep  # a top-level module: it runs experiments, so it sits above them
 
     sweep.register(app)
 

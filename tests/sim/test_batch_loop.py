@@ -64,8 +64,8 @@ def test_mract_controllers_stepped_together_equal_single_runs():
     objects: trajectories, commands and the clamp counter, with and without the hysteresis and
     creep inverses, on references that leave the identified torque range."""
     from mract.control.batch_mract import MractBatch
-    from mract.sim.batch_loop import _batch_stepper
     from mract.control.torque import make_controller
+    from mract.sim.batch_loop import _batch_stepper
     from mract.sim.signals import parse_reference
     from mract.sysid.bench import identify_bench
 

@@ -12,15 +12,15 @@ TELEMETRY frames decode with the Python codec and carry the tick's values."""
 import struct
 
 import cocotb
-from cocotb.clock import Clock
-from cocotb.triggers import ClockCycles, ReadOnly, RisingEdge, Timer
-
 from bfm.devices import Ltc1407a, Ltc2624, Ltc6912
 from bfm.uart import UartTerminal
+from cocotb.clock import Clock
+from cocotb.triggers import ClockCycles, ReadOnly, RisingEdge, Timer
 from common import CLK_NS, rng
 from fxparams import golden_cases
-from mract.fx import oracle as fx
+
 from mract.device import frames as F
+from mract.fx import oracle as fx
 
 
 def block_words(p):

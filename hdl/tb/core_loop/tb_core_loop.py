@@ -17,14 +17,13 @@ import os
 import pickle
 from pathlib import Path
 
-import numpy as np
-
 import cocotb
+import numpy as np
 from cocotb.task import bridge, resume
 from cocotb.triggers import ReadOnly, RisingEdge
-
 from common import start
 from fxparams import apply, write_words
+
 from mract.fx import oracle as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd")

@@ -4,9 +4,9 @@ counts apply: the closed-loop dasa-hall cases and random mantissas at those form
 
 import cocotb
 from cocotb.triggers import ReadOnly, RisingEdge
-
 from common import n_random, rng, start
 from fxparams import at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, words
+
 from mract.fx import oracle as fx
 
 

@@ -7,9 +7,9 @@ import os
 import cocotb
 from cocotb.simtime import get_sim_time
 from cocotb.triggers import ReadOnly, RisingEdge, with_timeout
-
 from common import CLK_NS, n_random, rng, start
 from fxparams import apply, at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, write_words
+
 from mract.fx import oracle as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd", "integ", "d")

@@ -2,8 +2,8 @@
 
 import cocotb
 from cocotb.triggers import Timer
-
 from common import n_random, rng
+
 from mract.fx import oracle as fx
 
 

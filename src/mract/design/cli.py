@@ -7,9 +7,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.markup import (
-    escape,  # help text is rich markup: a literal [table] must be escaped
-)
+from rich.markup import escape  # help text is rich markup: a literal [table] must be escaped
 
 from mract.errors import InputError
 

@@ -30,14 +30,7 @@ INT32 = (-(2 ** 31), 2 ** 31 - 1)
 def chain_fields(chain: str) -> list[tuple[str, int]]:
     """(field, word count) of a chain's block, in order (the C struct's words; the mract chain's
     maps flattened as `<map>_n`, `<map>_y`, `<map>_x`, `<map>_s`, `<map>_s_f`)."""
-    from mract.fx.oracle import (
-        MAP_MAX,
-        CoilParams,
-        FxMap,
-        MractParams,
-        PaperAParams,
-        PaperCParams,
-    )
+    from mract.fx.oracle import MAP_MAX, CoilParams, FxMap, MractParams, PaperAParams, PaperCParams
 
     blocks = {"paper-a": PaperAParams, "mract": MractParams, "paper-c": PaperCParams, "coil": CoilParams}
     if chain not in blocks:

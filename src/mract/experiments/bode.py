@@ -22,12 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from mract import config
-from mract.control.torque import (
-    limits_summary,
-    make_controller,
-    sine_response,
-    tracking_metrics,
-)
+from mract.control.torque import limits_summary, make_controller, sine_response, tracking_metrics
 from mract.experiments.registry import register
 from mract.report import figures
 from mract.report.metrics import write_metrics

@@ -75,11 +75,7 @@ def perturbed_config(act, factors: dict):
 def _plant_runs(act, models, gains) -> list:
     """The closed-loop runs of one plant: (duration_s, controller, keep), keep(result) -> the numbers
     its metrics need, so a batch holds few results at a time."""
-    from mract.control.torque import (
-        make_controller,
-        saturated_fractions,
-        tracking_metrics,
-    )
+    from mract.control.torque import make_controller, saturated_fractions, tracking_metrics
     from mract.experiments.bode import response_point, response_runs
     from mract.sim.layout import M_TORQUE
     from mract.sim.signals import parse_reference

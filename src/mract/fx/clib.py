@@ -16,14 +16,7 @@ import subprocess
 from pathlib import Path
 
 from mract.errors import InputError
-from mract.fx.oracle import (
-    CoilParams,
-    FxError,
-    FxMap,
-    MractParams,
-    PaperAParams,
-    PaperCParams,
-)
+from mract.fx.oracle import CoilParams, FxError, FxMap, MractParams, PaperAParams, PaperCParams
 from mract.fx.vectors import CHAINS, read
 
 ROOT = Path(__file__).resolve().parents[3]

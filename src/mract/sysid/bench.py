@@ -33,12 +33,7 @@ from scipy.signal import lfilter
 from mract.errors import InputError
 from mract.sim.layout import M_HALL0, M_I0, M_TORQUE, MEAS_NAMES
 from mract.sysid.arx import ArxModel
-from mract.sysid.models import (
-    BenchModels,
-    BinghamHallEstimator,
-    MonotoneMap,
-    StaticHallEstimator,
-)
+from mract.sysid.models import BenchModels, BinghamHallEstimator, MonotoneMap, StaticHallEstimator
 
 # --------------------------------------------------------------------------------------------------
 # what a rig records, and the bench that records it
