@@ -45,6 +45,9 @@ def experiment(name: str = typer.Argument(..., help="registered experiment name"
                scheduler: Optional[str] = typer.Option(None, "--scheduler",
                                                        help="in-process, local (a Dask LocalCluster) or tcp://HOST:PORT "
                                                        "(robustness)"),
+               model_error: Optional[float] = typer.Option(None, "--model-error",
+                                                           help="relative link-mass error of the controller's own "
+                                                           "model against the plant (cobot-tracking; 0.2 = 20 % heavier)"),
                duration: Optional[float] = typer.Option(None, "--duration",
                                                         help="seconds per run, for the experiments that take it (e.g. "
                                                         "safe-energy --device: 120 for the full run, 47 by default)")):
@@ -85,6 +88,8 @@ def experiment(name: str = typer.Argument(..., help="registered experiment name"
         put("--plants", "plants", plants, plants)
     if scheduler is not None:
         put("--scheduler", "scheduler", scheduler, scheduler)
+    if model_error is not None:
+        put("--model-error", "model_error", model_error, model_error)
     if duration is not None:
         if not (duration > 0 and math.isfinite(duration)):
             raise InputError("--duration", duration, "a positive number of seconds")

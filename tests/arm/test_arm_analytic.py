@@ -32,9 +32,9 @@ URDF = """<?xml version="1.0"?>
 <robot name="coaxial">
   <link name="base"/>
   <link name="l1"><inertial><origin xyz="0 0 0"/><mass value="1.0"/>
-    <inertia ixx="0.1" iyy="0.1" izz="0.5" ixy="0" ixz="0" iyz="0"/></inertial></link>
+    <inertia ixx="0.3" iyy="0.3" izz="0.5" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <link name="l2"><inertial><origin xyz="0 0 0"/><mass value="1.0"/>
-    <inertia ixx="0.1" iyy="0.1" izz="1.0" ixy="0" ixz="0" iyz="0"/></inertial></link>
+    <inertia ixx="0.6" iyy="0.6" izz="1.0" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <link name="tool"/>
   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/>
     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="3"/></joint>

@@ -14,6 +14,7 @@ def test_cobot_velocity_bound_short(tmp_path):
     assert m["energy_bound_violations"] == 0
     assert m["complementarity_residual_max"] <= 1e-9
     assert m["lcp_solves"] > 0  # the runs do exercise the stuck-set solver
+    assert m["lcp_cap_hits"] == 0
     assert 0.0 < m["bound_tightness_p90"] <= 1.0 + 1e-12
     assert m["collision_runs"] == 2
     assert list(out.glob("*.png")) and list(out.glob("*.gif")) and list(out.glob("*.parquet"))

@@ -97,8 +97,10 @@ class JointTracker:
     def __init__(self, cfg: ArmConfig, reference: Callable, motor_rpm: float, *, i_max_a=None,
                  gravity_compensation: bool = True, velocity_filter_s: float = 0.005,
                  kp=None, kd=None, ki: float = 0.0, integral_limit_Nm: float = 0.0, torque_per_a=None,
-                 bias_a=None):
-        self.model = ArmModel(cfg)  # the controller's own model of the arm
+                 bias_a=None, model_error: float = 0.0):
+        # the controller's own model of the arm: model_error scales its link masses and inertias by
+        # (1 + model_error) against the plant's (controller-plant mismatch)
+        self.model = ArmModel(cfg, mass_error=model_error)
         n = self.model.n
         self.n = n
         self.reference = reference

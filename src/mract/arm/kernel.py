@@ -32,7 +32,8 @@ from mract.sim.layout import CP_KB, CS_I, CS_MODE, CS_TM, CS_TORQUE, GS_QIN, N_C
 # arm state st[*]
 ST_T, ST_OMEGA, ST_INTEG, ST_TAU, ST_XH, ST_VH, ST_RES, ST_EXHAUSTED, ST_SOLVES, ST_FC = range(10)
 ST_FMAX = 10  # running max of the contact force, N (every plant step, whatever is logged)
-N_ST = 11
+ST_CAPHITS = 11  # box-LCP solves that ran out of pivots (`lcp.MAX_PIVOTS`) before an exact stuck set
+N_ST = 12
 # motor parameters mp[*]
 MP_J, MP_B, MP_TLIM, MP_KP, MP_KI, MP_SOURCE, MP_DT, MP_STEPS = range(8)
 N_MP = 8
@@ -48,6 +49,9 @@ KP_ON, KP_K, KP_MH, KP_N0 = 0, 1, 2, 3
 N_KP = 6
 # accumulators acc[k, *] since the last log row: max input speed, max(|delta| - T_m+ - T_m-)
 ACC_VIN, ACC_EXCESS = 0, 1
+# "no disturbance evaluated yet" for the running max of |delta| - T_m: a finite sentinel, since the
+# kernels are compiled with fastmath (which assumes no infinities: a comparison with -inf is undefined)
+EXCESS_NONE = -1.0e30
 
 MAX_EVENTS = 16
 JACOBI_SWEEPS = 30  # cyclic Jacobi converges quadratically: 5 x 5 blocks take 4-6 sweeps
@@ -134,7 +138,7 @@ def _log_row(n, q, v, st, cs, M, acc, lam_max, log, row):
         log[row, col + 4] = cs[2 * k, CS_TORQUE] + cs[2 * k + 1, CS_TORQUE]
         log[row, col + 5] = M[k, k]
         acc[k, ACC_VIN] = 0.0
-        acc[k, ACC_EXCESS] = -np.inf
+        acc[k, ACC_EXCESS] = EXCESS_NONE
     for c in range(2 * n):
         col = base_c + 4 * c
         log[row, col] = cs[c, CS_I]
@@ -255,8 +259,10 @@ def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, ja
                     lo[i] = -cs[ci, CS_TM]
                     hi[i] = cs[ci, CS_TM]
                     lam[i] = min(max(lam_warm[ci], lo[i]), hi[i])
-                res = solve_box_lcp(A, b, lo, hi, lam, m, lcp_f, lcp_i)
+                res, capped = solve_box_lcp(A, b, lo, hi, lam, m, lcp_f, lcp_i)
                 st[ST_SOLVES] += 1.0
+                if capped:
+                    st[ST_CAPHITS] += 1.0
                 if res > st[ST_RES]:
                     st[ST_RES] = res
                 for i in range(m):

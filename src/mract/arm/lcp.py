@@ -107,8 +107,10 @@ def lcp_residual(A, b, lo, hi, lam, m):
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def solve_box_lcp(A, b, lo, hi, lam, m, fw, iw):
-    """Solve the box LCP above in place in lam[:m]; returns the residual (N m).
+def solve_box_lcp(A, b, lo, hi, lam, m, fw, iw, max_pivots=MAX_PIVOTS):
+    """Solve the box LCP above in place in lam[:m]; returns (residual N m, capped): capped is True when
+    `max_pivots` pivoting rounds ran out before every sign condition held (the result is then the
+    clipped last iterate, its residual says how far off it is; the kernel counts these as `lcp_cap_hits`).
 
     lam holds a warm start on entry (zeros are fine). A is symmetric positive semidefinite.
     fw (cap + 3, cap) floats and iw (4, cap) ints, cap >= m, are work arrays (workspace): the solver
@@ -133,7 +135,8 @@ def solve_box_lcp(A, b, lo, hi, lam, m, fw, iw):
     rhs = fw[fw.shape[1] + 2]
     best_bad = m + 1
     stalled = 0
-    for _ in range(MAX_PIVOTS):
+    converged = False
+    for _ in range(max_pivots):
         for i in range(m):
             free[i] = 1 if side[i] == 0 else 0
             if side[i] == 1:
@@ -161,6 +164,7 @@ def solve_box_lcp(A, b, lo, hi, lam, m, fw, iw):
                 if first < 0:
                     first = i
         if bad == 0:
+            converged = True
             break
         if bad < best_bad:
             best_bad = bad
@@ -182,4 +186,4 @@ def solve_box_lcp(A, b, lo, hi, lam, m, fw, iw):
                 side[i] = 0
     for i in range(m):
         lam[i] = min(max(lam[i], lo[i]), hi[i])
-    return lcp_residual(A, b, lo, hi, lam, m)
+    return lcp_residual(A, b, lo, hi, lam, m), not converged

@@ -150,7 +150,7 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
         kp[K.KP_MH] = contact.mass_kg
         kp[K.KP_N0:K.KP_N0 + 3] = contact.normal / np.linalg.norm(contact.normal)
         st[K.ST_XH] = contact.offset_m
-    acc[:, K.ACC_EXCESS] = -np.inf
+    acc[:, K.ACC_EXCESS] = K.EXCESS_NONE
     n_rows = n_steps // log_every
     log = np.zeros((n_rows, len(log_columns(n))))
     enc_res[:] = 2.0 * math.pi / 2.0 ** np.array([a.sensors.encoder_bits for a in model.actuators], dtype=float)
@@ -205,6 +205,7 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
     out = {name: log[:row, i] for i, name in enumerate(cols)}
     stats = {"complementarity_residual_max": float(st[K.ST_RES]), "lcp_solves": int(st[K.ST_SOLVES]),
              "event_budget_exhausted_steps": int(st[K.ST_EXHAUSTED]),
+             "lcp_cap_hits": int(st[K.ST_CAPHITS]),
              "contact_force_max_N": float(st[K.ST_FMAX]),
              # ISO/TS 15066 A.3: the energy the body region absorbs at the peak force, F^2 / (2 k)
              "contact_energy_max_J": float(st[K.ST_FMAX] ** 2 / (2.0 * kp[K.KP_K])) if contact is not None else 0.0}

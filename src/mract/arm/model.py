@@ -113,6 +113,49 @@ def _float_list(value, name: str, n: int) -> tuple:
     return tuple(float(x) for x in value)
 
 
+INERTIA_RTOL = 1e-9  # relative slack of the triangle inequality (URDF values are printed decimals)
+
+
+def validate_urdf_inertias(urdf: Path) -> None:
+    """Every <inertial> of the URDF must be a rigid body's: mass > 0, the inertia tensor about the centre
+    of mass positive definite, and its principal moments obeying the triangle inequality
+    I_a <= I_b + I_c (I_a = integral of the squared distance from axis a; a sum of two such integrals
+    bounds the third). Pinocchio accepts any symmetric tensor; a physics engine such as MuJoCo refuses
+    these, and an impossible body silently changes M(q). Raises a one-line InputError naming the link."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(urdf).getroot()
+    except ET.ParseError as exc:
+        raise InputError("urdf", str(urdf), f"well-formed XML ({exc})") from None
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        name = link.get("name", "?")
+        mass_el, inertia_el = inertial.find("mass"), inertial.find("inertia")
+        try:
+            mass = float(mass_el.get("value")) if mass_el is not None else float("nan")
+            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+            ixx, ixy, ixz, iyy, iyz, izz = (float(inertia_el.get(k, "0")) for k in keys) if inertia_el is not None \
+                else (float("nan"),) * 6
+        except (TypeError, ValueError):
+            raise InputError(f"urdf link {name}", "non-numeric mass or inertia", "numbers") from None
+        if not (mass > 0 and math.isfinite(mass)):
+            raise InputError(f"urdf link {name}.mass", mass, "> 0 kg")
+        tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        if not np.all(np.isfinite(tensor)):
+            raise InputError(f"urdf link {name}.inertia", tensor.tolist(), "finite numbers")
+        p = np.linalg.eigvalsh(tensor)
+        shown = [float(f"{x:.6g}") for x in p]
+        if not p[0] > 0:
+            raise InputError(f"urdf link {name}.inertia", shown, "principal moments > 0 (positive definite)")
+        if p[2] > (p[0] + p[1]) * (1.0 + INERTIA_RTOL):
+            raise InputError(f"urdf link {name}.inertia", shown,
+                             f"principal moments with I_max <= I_a + I_b (triangle inequality: {shown[2]:g} > "
+                             f"{shown[0]:g} + {shown[1]:g})")
+
+
 def is_arm_config(data: dict) -> bool:
     """True when parsed TOML is an arm config (a URDF and [[joints]]) rather than an actuator config."""
     return "urdf" in data and isinstance(data.get("joints"), list)
@@ -132,6 +175,7 @@ def load_arm(name_or_path: str | Path) -> ArmConfig:
     urdf = path.parent / str(data["urdf"])
     if not urdf.exists():
         raise InputError("urdf", str(data["urdf"]), f"a URDF file next to {path.name}")
+    validate_urdf_inertias(urdf)
     joints = data["joints"]
     if not isinstance(joints, list) or not joints:
         raise InputError("joints", joints, "a non-empty array of [[joints]] tables")
@@ -171,12 +215,21 @@ def load_arm(name_or_path: str | Path) -> ArmConfig:
 class ArmModel:
     """Pinocchio model of the arm plus the per-joint clutch and transmission data the kernel needs."""
 
-    def __init__(self, cfg: ArmConfig):
+    def __init__(self, cfg: ArmConfig, mass_error: float = 0.0):
+        """mass_error: scale every link's mass and inertia by (1 + mass_error) (the controller's model of
+        a controller-plant mismatch study; the plant uses 0). Scaling keeps each body physical."""
         import pinocchio as pin
 
+        self.check_mass_error(mass_error)
         self.pin = pin
         self.cfg = cfg
+        self.mass_error = float(mass_error)
         self.model = pin.buildModelFromUrdf(str(cfg.urdf))
+        if mass_error != 0.0:
+            scale = 1.0 + float(mass_error)
+            for i in range(1, self.model.njoints):
+                body = self.model.inertias[i]
+                self.model.inertias[i] = pin.Inertia(body.mass * scale, body.lever.copy(), body.inertia * scale)
         n = self.model.nv
         if n != len(cfg.joints) or self.model.nq != n:
             raise InputError("joints", len(cfg.joints), f"one [[joints]] table per revolute URDF joint ({n})")
@@ -199,6 +252,12 @@ class ArmModel:
         self.kb = np.array([viscous_coefficient(a) for a in self.actuators])
         self.dt = 1.0 / cfg.sim.plant_rate_Hz
         self.steps_per_tick = int(round(cfg.sim.plant_rate_Hz / cfg.control.rate_Hz))
+
+    @staticmethod
+    def check_mass_error(mass_error) -> None:
+        if isinstance(mass_error, bool) or not (isinstance(mass_error, (int, float)) and math.isfinite(mass_error)
+                                                and -0.9 <= mass_error <= 10.0):
+            raise InputError("--model-error", mass_error, "a relative mass error in [-0.9, 10] (0.1 = 10 % heavier)")
 
     # --- rigid body (Pinocchio) -------------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:

@@ -50,8 +50,9 @@ def brake(start_s: float):
     return torque
 
 
-def _run(model, duration_s=DURATION_S, gravity_compensation=True, tau_ext=None):
-    ctrl = JointTracker(model.cfg, reference, MOTOR_RPM, gravity_compensation=gravity_compensation)
+def _run(model, duration_s=DURATION_S, gravity_compensation=True, tau_ext=None, model_error=0.0):
+    ctrl = JointTracker(model.cfg, reference, MOTOR_RPM, gravity_compensation=gravity_compensation,
+                        model_error=model_error)
     return simulate_arm(model, duration_s, ctrl, q0=POSE, tau_ext=tau_ext, motor_rpm0=MOTOR_RPM, log_every=10)
 
 
@@ -68,11 +69,14 @@ def _errors(res):
           summary="5-DOF joint-space tracking with gravity compensation; a brake on joint 3 slows the shared motor",
           reference={})
 def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S,
-        brake_start_s: float = BRAKE_START_S) -> dict:
+        brake_start_s: float = BRAKE_START_S, model_error: float = 0.0) -> dict:
+    """model_error: the tracker's own model has every link's mass and inertia scaled by (1 + model_error)
+    against the plant's (`mract experiment cobot-tracking --model-error 0.2`)."""
     model = ArmModel(load_arm(config_ref or "cobot-5dof"))
-    base = _run(model, duration_s)
-    no_grav = _run(model, duration_s, gravity_compensation=False)
-    braked = _run(model, duration_s, tau_ext=brake(brake_start_s))
+    ArmModel.check_mass_error(model_error)
+    base = _run(model, duration_s, model_error=model_error)
+    no_grav = _run(model, duration_s, gravity_compensation=False, model_error=model_error)
+    braked = _run(model, duration_s, tau_ext=brake(brake_start_s), model_error=model_error)
     names = [f"j{k + 1}" for k in range(model.n)]
     rms, peak = _errors(base)
     rms_ng, _ = _errors(no_grav)
@@ -84,6 +88,7 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
     qin0, qin1 = base.joint("qin_rad_s"), braked.joint("qin_rad_s")
     metrics = {
         "motor_rpm": MOTOR_RPM,
+        "model_error": model_error,
         "tracking_rms_deg": dict(zip(names, rms.tolist())),
         "tracking_max_deg": dict(zip(names, peak.tolist())),
         "tracking_rms_without_gravity_compensation_deg": dict(zip(names, rms_ng.tolist())),
@@ -95,6 +100,7 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
         "input_speed_drop_deg_s": dict(zip(names, (np.max(qin0[window] - qin1[window], axis=0) * DEG).tolist())),
         "joint_speed_change_deg_s": dict(zip(names, (np.max(np.abs(qd1[window] - qd0[window]), axis=0) * DEG).tolist())),
         "complementarity_residual_max": max(r.stats["complementarity_residual_max"] for r in (base, no_grav, braked)),
+        "lcp_cap_hits": sum(r.stats["lcp_cap_hits"] for r in (base, no_grav, braked)),
     }
     base.save(out / "cobot_tracking.parquet")
     braked.save(out / "cobot_tracking_braked.parquet")

@@ -87,7 +87,7 @@ def run(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 
     model = ArmModel(load_arm(config_ref or "cobot-5dof"))
     rng = np.random.default_rng(seed)
     rows, examples = [], []
-    residual, exhausted, solves = 0.0, 0, 0
+    residual, exhausted, solves, cap_hits = 0.0, 0, 0, 0
     with progress("cobot-velocity-bound runs") as bar:
         for i in range(runs):
             outside, collide = i % 2 == 1, i % 3 == 2
@@ -98,6 +98,7 @@ def run(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 
             residual = max(residual, res.stats["complementarity_residual_max"])
             exhausted += res.stats["event_budget_exhausted_steps"]
             solves += res.stats["lcp_solves"]
+            cap_hits += res.stats["lcp_cap_hits"]
             rows.append((i, outside, collide, rpm, excess, e_excess, tight, e_tight,
                          float(np.max(res.log["contact_force_N"])), res.stats["lcp_solves"]))
             if len(examples) < 2 and outside and collide:
@@ -119,6 +120,7 @@ def run(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 
         "energy_bound_violations": int(np.sum(table["max_energy_excess_J"] > 0.0)),
         "complementarity_residual_max": residual,
         "lcp_solves": int(solves),
+        "lcp_cap_hits": int(cap_hits),
         "event_budget_exhausted_steps": int(exhausted),
         "bound_tightness_p90": float(np.percentile(table["tightness"], 90)),
         "bound_tightness_median": float(np.median(table["tightness"])),
