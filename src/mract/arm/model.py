@@ -104,6 +104,7 @@ class ArmConfig:
     joints: tuple
     contact_area_cm2: float
     regions: dict = field(default_factory=dict)
+    min_tool_radius_m: float = 0.3
 
 
 def _float_list(value, name: str, n: int) -> tuple:
@@ -192,6 +193,12 @@ def load_arm(name_or_path: str | Path) -> ArmConfig:
     area = contact.get("contact_area_cm2", 4.0)
     if isinstance(area, bool) or not isinstance(area, (int, float)) or not area > 0:
         raise InputError("contact.contact_area_cm2", area, "> 0")
+    for key in contact:
+        if key not in ("regions", "contact_area_cm2", "min_tool_radius_m"):
+            raise InputError(f"contact.{key}", contact[key], "known keys: contact_area_cm2, min_tool_radius_m, regions")
+    r_min = contact.get("min_tool_radius_m", 0.3)
+    if isinstance(r_min, bool) or not isinstance(r_min, (int, float)) or not (0 <= r_min < 10):
+        raise InputError("contact.min_tool_radius_m", r_min, "a radius in [0, 10) m")
     gravity = data.get("gravity_m_s2", 9.81)
     if isinstance(gravity, bool) or not isinstance(gravity, (int, float)) or not gravity >= 0:
         raise InputError("gravity_m_s2", gravity, ">= 0")
@@ -203,7 +210,7 @@ def load_arm(name_or_path: str | Path) -> ArmConfig:
         motor=_build_section("motor", ArmMotor, data.get("motor", {})),
         control=_build_section("control", ArmControl, data.get("control", {})),
         sim=_build_section("sim", ArmSim, data.get("sim", {})),
-        joints=parsed, contact_area_cm2=float(area), regions=regions)
+        joints=parsed, contact_area_cm2=float(area), regions=regions, min_tool_radius_m=float(r_min))
     ratio = cfg.sim.plant_rate_Hz / cfg.control.rate_Hz
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise InputError("control.rate_Hz", cfg.control.rate_Hz, f"a divisor of sim.plant_rate_Hz = {cfg.sim.plant_rate_Hz:g}")

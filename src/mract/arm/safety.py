@@ -74,10 +74,37 @@ def region_energy_limit(region: BodyRegion, contact_area_cm2: float) -> float:
     return force**2 / (2.0 * region.stiffness_N_per_m)
 
 
-def safe_motor_rpm(model: ArmModel, region_name: str, poses: np.ndarray | None = None) -> float:
-    """Largest motor speed (rpm) whose worst-case transient collision with the region stays within its
-    ISO/TS 15066 limits. The worst-case energy scales with the motor speed squared, so it is solved
-    in closed form from one evaluation."""
+def safe_motor_rpm(model: ArmModel, region_name: str, poses: np.ndarray | None = None, normals=None,
+                   current_a: float | None = None) -> float:
+    """Largest motor speed (rpm) whose worst contact with the region, kinetic energy plus the clutches'
+    push through the contact (`region_check`), stays within its ISO/TS 15066 transient and quasi-static
+    limits at every pose and normal given, the clutch currents capped at `current_a` (default: the coil
+    limit). 0 when the clamp alone breaks a limit."""
+    return region_check(model, region_name, poses, normals, current_a)["motor_speed_rpm"]
+
+
+def collaborative_poses(model: ArmModel, count: int = POSE_SAMPLES, seed: int = 0) -> np.ndarray:
+    """Seeded poses within the joint limits whose tool point is at least `contact.min_tool_radius_m` from
+    the base axis (closer in, the base joint's lever arm goes to zero and any clutch torque clamps with an
+    unbounded force: that zone is guarded, not collaborative)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = model.model.lowerPositionLimit, model.model.upperPositionLimit
+    r_min = model.cfg.min_tool_radius_m
+    out = []
+    while len(out) < count:
+        for q in rng.uniform(lo, hi, (4 * count, model.n)):
+            p, _ = model.tool_jacobian(q)
+            if math.hypot(p[0], p[1]) >= r_min:
+                out.append(q)
+                if len(out) == count:
+                    break
+    return np.array(out)
+
+
+def kinetic_only_safe_motor_rpm(model: ArmModel, region_name: str, poses: np.ndarray | None = None) -> float:
+    """The former check (kept as the reference that misses the clutch's push): E <= min(1/2 m_H v^2,
+    1/2 lambda_max sum beta^2 w^2), F = sqrt(2 k E) against the transient limits. The worst-case energy
+    scales with the motor speed squared, so it is solved in closed form from one evaluation."""
     regions = model.cfg.regions
     if region_name not in regions:
         raise InputError("--region", region_name, "one of " + ", ".join(sorted(regions)))
@@ -87,3 +114,161 @@ def safe_motor_rpm(model: ArmModel, region_name: str, poses: np.ndarray | None =
     e_ref = worst_transfer_energy(model, region, w_ref, poses)
     w = w_ref * math.sqrt(region_energy_limit(region, model.cfg.contact_area_cm2) / e_ref)
     return min(w / RPM, model.cfg.motor.speed_limit_rpm)
+
+
+# --- what reaches a person: the kinetic energy plus the clutches' push through the contact ---------------
+#
+# The region check above (`worst_transfer_energy`, kept as the kinetic-only reference) takes the energy
+# a body region absorbs to be at most the arm's kinetic energy before the contact. A clutch that stays
+# stuck (or slips forward) keeps pushing with up to T_m through the whole contact travel, and gravity
+# pushes too, so the region takes that work as well. Along the contact normal n (unit, into the body)
+# the arm's tool point obeys, projected on n (Khatib's operational-space dynamics),
+#
+#     m_n x'' = m_n J_n M^-1 (tau - g) - F + (velocity-product terms),  m_n = 1 / (J_n M^-1 J_n^T),
+#
+# with J_n = n^T J the tool Jacobian along n and tau the pair torques, each |tau_k| <= T_k(i) + k_b,k
+# 2 beta_k w (T_m of the pushing clutch at the current cap i, plus its viscous torque at a slip of at most
+# 2 beta_k w inside the active region). The largest push along n is therefore
+#
+#     P_dyn = max(0, m_n sum_k (|(J_n M^-1)_k| T_k - (J_n M^-1)_k g_k))     (a rigid contact's force),
+#     P_qs  = min over k with J_nk != 0 of max(0, T_k - sgn(J_nk) g_k) / |J_nk|
+#
+# P_qs is the quasi-static clamping force: T_m through the lever arm J_nk of every joint that the contact
+# loads; the weakest joint gives way first. With P = max(P_dyn, P_qs) held over the contact and E0 the
+# kinetic energy available to the contact, the spring of the body region (ISO/TS 15066 Annex A, stiffness
+# k, free effective mass m_H or clamped) reaches at most the deflection d with 1/2 k d^2 = E0 + P d (the
+# clutch work P d through the contact travel d), i.e.
+#
+#     F <= F_hat = P + sqrt(P^2 + 2 k E0),   E = F^2 / (2 k) <= E_hat = F_hat^2 / (2 k),
+#     E0 = min(1/2 m_H v_n^2, 1/2 lambda_max(M) sum_k beta_k^2 w^2),  v_n = sum_k |J_nk| beta_k w,
+#
+# (with P = 0 this is the kinetic-only check). The region's limits: F_hat <= F_T (the transient force,
+# transient_factor x the quasi-static one, and the transient pressure times the contact area) and
+# P_qs <= F_QS (the quasi-static force and pressure x area: a clamp holds P_qs for as long as the clutch
+# does). Solving F_hat = F_T for the speed: E0_max = F_T (F_T - 2 P) / (2 k), feasible only for 2 P < F_T.
+# E0 needs every joint inside its active region (|q'_k| <= beta_k w, paper C Prop. 1), so the capped
+# clutches must hold the arm's weight at the pose (T_k >= |g_k|): where they cannot, the arm falls and
+# the pose is infeasible at that cap.
+
+
+def contact_normals(count: int = 64) -> np.ndarray:
+    """`count` unit vectors spread evenly over the sphere (Fibonacci lattice): the contact directions of
+    the region check when the task does not fix them."""
+    i = np.arange(count) + 0.5
+    phi = np.arccos(1.0 - 2.0 * i / count)
+    theta = math.pi * (1.0 + 5.0**0.5) * i
+    return np.column_stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
+
+
+def pose_terms(model: ArmModel, q) -> dict:
+    """What the region check needs at pose q: tool Jacobian J (3 x n), M^-1, gravity g, lambda_max(M)."""
+    q = np.asarray(q, float)
+    pos, jac = model.tool_jacobian(q)
+    M = model.mass_matrix(q)
+    g = model.pin.computeGeneralizedGravity(model.model, model.data, q).copy()
+    return {"q": q, "p": pos, "J": jac, "Minv": np.linalg.inv(M), "g": g, "lambda": float(np.linalg.eigvalsh(M)[-1])}
+
+
+def push_torques(model: ArmModel, current_a: float, motor_rad_s: float) -> np.ndarray:
+    """T_k: the torque one clutch of each pair pushes with at the current cap, its viscous part included
+    at a slip of 2 beta_k w (N m)."""
+    tm = np.array([float(model.clutch_torque(k, current_a)) for k in range(model.n)])
+    return tm + model.kb * 2.0 * model.beta * abs(motor_rad_s)
+
+
+LEVER_TOL_M = 1e-9  # |J_nk| below this: joint k does not move the tool along n (m per rad)
+
+
+def push_forces(terms: dict, normals: np.ndarray, torques: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(P_qs, P_dyn) along each normal, N (see the block comment above)."""
+    jn = normals @ terms["J"]
+    g = terms["g"]
+    tb = np.maximum(torques[None, :] - np.sign(jn) * g[None, :], 0.0)
+    lever = np.abs(jn)
+    ratio = np.where(lever > LEVER_TOL_M, tb / np.maximum(lever, LEVER_TOL_M), np.finfo(float).max)
+    p_qs = ratio.min(axis=1)
+    p_qs = np.where(np.all(lever <= LEVER_TOL_M, axis=1), 0.0, p_qs)
+    jm = jn @ terms["Minv"]
+    inv_mn = np.einsum("dk,dk->d", jm, jn)
+    m_n = np.where(inv_mn > 0, 1.0 / np.maximum(inv_mn, 1e-300), 0.0)
+    p_dyn = np.maximum(m_n * (np.abs(jm) @ torques - jm @ g), 0.0)
+    return p_qs, p_dyn
+
+
+def kinetic_coefficient(model: ArmModel, terms: dict, normals: np.ndarray, region: BodyRegion,
+                        clamped: bool = False) -> np.ndarray:
+    """c(n) with E0 = c w^2: min(1/2 m_H (sum_k |J_nk| beta_k)^2, 1/2 lambda_max(M) sum_k beta_k^2); a clamped
+    body region cannot recoil (m_H -> infinity), so only the arm's kinetic energy bound remains."""
+    arm = 0.5 * terms["lambda"] * float(np.sum(model.beta**2))
+    if clamped:
+        return np.full(len(normals), arm)
+    s_n = np.abs(normals @ terms["J"]) @ model.beta
+    return np.minimum(0.5 * region.effective_mass_kg * s_n**2, arm)
+
+
+def region_limits(region: BodyRegion, contact_area_cm2: float) -> tuple[float, float]:
+    """(transient F_T, quasi-static F_QS) force limits, N: each the smaller of the force and pressure x area."""
+    f_t = min(region.force_limit_N, region.pressure_limit_N_per_cm2 * contact_area_cm2)
+    f_qs = min(region.quasi_static_force_N, region.quasi_static_pressure_N_per_cm2 * contact_area_cm2)
+    return f_t, f_qs
+
+
+def force_bound(region: BodyRegion, push_N, e0_J):
+    """F_hat = P + sqrt(P^2 + 2 k E0) (N) and E_hat = F_hat^2 / (2 k) (J)."""
+    k = region.stiffness_N_per_m
+    f = push_N + np.sqrt(push_N**2 + 2.0 * k * e0_J)
+    return f, f * f / (2.0 * k)
+
+
+def contact_bound(model: ArmModel, region: BodyRegion, terms: dict, normals, current_a: float, motor_rad_s: float,
+                  clamped: bool = False):
+    """(F_hat N, E_hat J, P_qs N) along each normal at pose `terms`, clutch current cap and motor speed."""
+    p_qs, p_dyn = push_forces(terms, np.atleast_2d(normals), push_torques(model, current_a, motor_rad_s))
+    e0 = kinetic_coefficient(model, terms, np.atleast_2d(normals), region, clamped) * motor_rad_s**2
+    f, e = force_bound(region, np.maximum(p_qs, p_dyn), e0)
+    return f, e, p_qs
+
+
+def region_check(model: ArmModel, region_name: str, poses: np.ndarray | None = None, normals: np.ndarray | None = None,
+                 current_a: float | None = None, clamped: bool = False) -> dict:
+    """Largest motor speed (rpm) at which, at every pose and contact normal given, the clutch-capped arm's
+    contact with the region stays within its ISO/TS 15066 transient and quasi-static limits (the bound in
+    the block comment above). Returns {"motor_speed_rpm", "current_a", "binding_pose", "binding_normal",
+    "clamp_force_max_N", "feasible", ...}; infeasible (the clamp alone breaks a limit somewhere): speed 0.
+    clamped: the body region cannot recoil (m_H -> infinity), and the whole contact is held to the
+    quasi-static limit (the standard's factor for transient contact needs a free body region)."""
+    regions = model.cfg.regions
+    if region_name not in regions:
+        raise InputError("--region", region_name, "one of " + ", ".join(sorted(regions)))
+    region = regions[region_name]
+    i_max = min(model.current_limit(k) for k in range(model.n))
+    current = i_max if current_a is None else float(current_a)
+    if not (math.isfinite(current) and 0.0 <= current <= i_max):
+        raise InputError("--current", current_a, f"a clutch current cap in [0, {i_max:g}] A")
+    poses = workspace_poses(model) if poses is None else np.atleast_2d(poses)
+    normals = contact_normals() if normals is None else np.atleast_2d(np.asarray(normals, float))
+    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    f_t, f_qs = region_limits(region, model.cfg.contact_area_cm2)
+    if clamped:
+        f_t = f_qs
+    k = region.stiffness_N_per_m
+    w_cap = model.cfg.motor.speed_limit_rpm * RPM
+    torques = push_torques(model, current, w_cap)  # viscous part at full speed: conservative
+    best = {"w": w_cap, "pose": None, "normal": None, "push": 0.0}
+    clamp_max = 0.0
+    for q in poses:
+        terms = pose_terms(model, q)
+        p_qs, p_dyn = push_forces(terms, normals, torques)
+        push = np.maximum(p_qs, p_dyn)
+        clamp_max = max(clamp_max, float(p_qs.max()))
+        c = kinetic_coefficient(model, terms, normals, region, clamped)
+        e0_max = f_t * (f_t - 2.0 * push) / (2.0 * k)
+        holds = bool(np.all(torques >= np.abs(terms["g"])))  # the capped clutches hold the arm's weight
+        ok = (2.0 * push < f_t) & (p_qs <= f_qs) & holds
+        w = np.where(ok, np.sqrt(np.maximum(e0_max, 0.0) / np.maximum(c, 1e-300)), 0.0)
+        j = int(np.argmin(w))
+        if w[j] < best["w"]:
+            best = {"w": float(w[j]), "pose": q.tolist(), "normal": normals[j].tolist(), "push": float(push[j])}
+    return {"motor_speed_rpm": best["w"] / RPM, "current_a": current, "feasible": best["w"] > 0.0,
+            "binding_pose": best["pose"], "binding_normal": best["normal"], "binding_push_N": best["push"],
+            "clamp_force_max_N": clamp_max, "transient_limit_N": f_t, "quasi_static_limit_N": f_qs}
