@@ -15,29 +15,46 @@ MRACT = [sys.executable, "-m", "mract.cli"]
 
 def test_collision_hand(tmp_path):
     out = tmp_path / "cc"
-    m = registry.get("cobot-collision").run(None, out, regions=["hand"])
-    assert set(m["peak_force_N"]) == {"mr-limited", "mr-full-speed", "geared"}
+    m = registry.get("cobot-collision").run(None, out, regions=["hand"], validation_poses=10)
+    assert set(m["peak_force_N"]) == {"mr-limited", "mr-full-speed", "geared", "geared-same-speed", "geared-pfl"}
     assert m["within_limit"]["mr-limited"]["hand"] is True
-    assert m["peak_force_N"]["mr-limited"]["hand"] <= m["force_limit_N"]["hand"]
+    assert m["peak_force_N"]["mr-limited"]["hand"] <= m["mr_limited_force_bound_N"]["hand"] <= m["force_limit_N"]["hand"]
     # at full motor speed, and with stiff geared joints, the same move exceeds the hand's limit
     assert m["within_limit"]["mr-full-speed"]["hand"] is False
     assert m["peak_force_N"]["geared"]["hand"] > m["peak_force_N"]["mr-full-speed"]["hand"]
+    # the fair comparisons: geared at MR's speed, and power-and-force limited, stay within the hand's limit too
+    assert m["base_joint_speed_rad_s"]["geared-same-speed"]["hand"] == m["base_joint_speed_rad_s"]["mr-limited"]["hand"]
+    assert m["within_limit"]["geared-same-speed"]["hand"] and m["within_limit"]["geared-pfl"]["hand"]
+    margin = m["mr_over_geared_margin"]["hand"]
+    assert set(margin) == {"geared", "geared-same-speed", "geared-pfl"}
+    assert margin["geared"] > margin["geared-same-speed"]
+    assert m["transferred_energy_over_bound_max"] <= 1.0 and m["contact_samples"] == 10
     f = m["peak_force_N"]["mr-limited"]["hand"]
     assert m["transferred_energy_J"]["mr-limited"]["hand"] == pytest.approx(f * f / (2 * 75e3))
+    assert (out / "cobot_collision_contact_force.png").exists()
     assert list(out.glob("*.png")) and list(out.glob("*.gif")) and list(out.glob("*.parquet"))
 
 
 def test_safe_speed_cli(tmp_path):
     from typer.testing import CliRunner
 
+    from mract.arm.model import ArmModel
+    from mract.arm.safety import region_check
     from mract.cli import app
 
-    r = CliRunner().invoke(app, ["safe-speed", "cobot-5dof", "--region", "hand", "--json"])
+    task = ["--pose=-0.3,0.8,0.6,0.3,0", "--normal", "0,1,0", "--current", "0.5"]
+    r = CliRunner().invoke(app, ["safe-speed", "cobot-5dof", "--region", "hand", "--json", *task])
     assert r.exit_code == 0, r.output
     rpm = json.loads(r.output)["motor_speed_rpm"]
-    r2 = CliRunner().invoke(app, ["safe-speed", "cobot-5dof", "--region", "hand"])
+    r2 = CliRunner().invoke(app, ["safe-speed", "cobot-5dof", "--region", "hand", *task])
     assert float(r2.output.strip().splitlines()[-1]) == pytest.approx(rpm, rel=1e-5)
+    model = ArmModel(load_arm("cobot-5dof"))
+    assert rpm == pytest.approx(region_check(model, "hand", [[-0.3, 0.8, 0.6, 0.3, 0]], [[0, 1, 0]], 0.5)
+                                ["motor_speed_rpm"])
     assert 20.0 < rpm < 1000.0
+    # over the whole collaborative workspace no fixed current cap both holds the arm and clamps gently
+    r3 = CliRunner().invoke(app, ["safe-speed", "cobot-5dof", "--region", "hand"])
+    assert r3.exit_code == 0 and float(r3.output.strip().splitlines()[-1]) == 0.0 and "no safe speed" in r3.output
     bad = subprocess.run([*MRACT, "safe-speed", "cobot-5dof", "--region", "foot"], capture_output=True, text=True,
                          cwd=tmp_path, timeout=300)
     assert bad.returncode == 2 and "--region" in bad.stderr and "Traceback" not in bad.stderr

@@ -267,8 +267,16 @@ def region_check(model: ArmModel, region_name: str, poses: np.ndarray | None = N
         ok = (2.0 * push < f_t) & (p_qs <= f_qs) & holds
         w = np.where(ok, np.sqrt(np.maximum(e0_max, 0.0) / np.maximum(c, 1e-300)), 0.0)
         j = int(np.argmin(w))
-        if w[j] < best["w"]:
-            best = {"w": float(w[j]), "pose": q.tolist(), "normal": normals[j].tolist(), "push": float(push[j])}
+        if w[j] < best["w"] or best["pose"] is None:
+            why = ("the capped clutches cannot hold the arm's weight" if not holds else
+                   f"quasi-static clamp {p_qs[j]:.4g} N > {f_qs:.4g} N" if p_qs[j] > f_qs else
+                   f"push {push[j]:.4g} N >= half the transient limit {f_t:.4g} N" if 2.0 * push[j] >= f_t else
+                   "transient force at the speed")
+            best = {"w": float(min(w[j], w_cap)), "pose": q.tolist(), "normal": normals[j].tolist(),
+                    "push": float(push[j]), "why": why}
+            if best["w"] == 0.0:
+                break
     return {"motor_speed_rpm": best["w"] / RPM, "current_a": current, "feasible": best["w"] > 0.0,
             "binding_pose": best["pose"], "binding_normal": best["normal"], "binding_push_N": best["push"],
-            "clamp_force_max_N": clamp_max, "transient_limit_N": f_t, "quasi_static_limit_N": f_qs}
+            "binding_reason": best["why"], "clamp_force_max_N": clamp_max, "transient_limit_N": f_t,
+            "quasi_static_limit_N": f_qs, "poses": len(poses), "normals": len(normals)}
