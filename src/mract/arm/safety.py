@@ -52,6 +52,42 @@ def energy_limited_motor_rpm(model: ArmModel, lambda_max_J: float, poses: np.nda
     return min(rpm, model.cfg.motor.speed_limit_rpm)
 
 
+def speed_loop_gain(model: ArmModel) -> float:
+    """Peak speed error per N m of load-torque step of the motor's PI speed loop, s/(kg m^2) = rad/s per N m.
+
+    J e' = -(k_p + b) e - I + d, I' = k_i e: the error's transfer function from the load d is
+    s / (J s^2 + (k_p + b) s + k_i). Its DC gain is 0 (the integrator), so for any load that stays within a
+    range of width D, |e(t)| <= ||h||_1 D / 2 from an equilibrium, h the impulse response; h changes sign
+    once for the real poles of these gains, so ||h||_1 = 2 max_t s(t), s the step response, and
+    |e| <= max_t s(t) D. For an underdamped loop ||h||_1 is summed numerically."""
+    m = model.cfg.motor
+    J, c, ki = m.rotor_inertia_kg_m2, m.speed_kp_Nm_s_per_rad + m.damping_Nm_s_per_rad, m.speed_ki_Nm_per_rad
+    disc = c * c - 4.0 * J * ki
+    if ki == 0.0:
+        return 1.0 / c  # first order: the step response rises monotonically to 1 / c (||h||_1 / 2 would halve it)
+    if disc > 0:
+        r = math.sqrt(disc)
+        p1, p2 = (-c + r) / (2 * J), (-c - r) / (2 * J)
+        t = math.log(p2 / p1) / (p1 - p2)
+        return (math.exp(p1 * t) - math.exp(p2 * t)) / (J * (p1 - p2))
+    t = np.linspace(0.0, 40.0 * J / c + 40.0 / math.sqrt(ki / J), 200001)
+    wr, wi = -c / (2 * J), math.sqrt(-disc) / (2 * J)
+    h = np.exp(wr * t) * (np.cos(wi * t) + wr / wi * np.sin(wi * t)) / J
+    return 0.5 * float(np.sum(np.abs(h)) * (t[1] - t[0]))
+
+
+def speed_loop_overshoot_rad_s(model: ArmModel, joints, current_a: float, motor_rad_s: float) -> float:
+    """Bound on the motor's speed above its command: `speed_loop_gain` x the range of the load torque that
+    the clutches of `joints` can put on the motor (each clutch c: b_c T_c with |T_c| <= T_m(i) + k_b 2 beta w,
+    a range of 2 beta (T_m + k_b 2 beta w)); clutches of other joints are taken as constant loads. Needs the
+    drive unsaturated (its torque limit above the load plus the PI action)."""
+    rng = 0.0
+    for k in joints:
+        t = float(model.clutch_torque(k, current_a)) + model.kb[k] * 2.0 * model.beta[k] * abs(motor_rad_s)
+        rng += 2.0 * 2.0 * model.beta[k] * t  # two clutches per joint
+    return speed_loop_gain(model) * rng
+
+
 def tool_speed_per_motor_speed(model: ArmModel, q) -> float:
     """Bound on the tool point's speed per unit motor speed: sum_k |J_k(q)| beta_k (triangle inequality)."""
     _, jac = model.tool_jacobian(q)

@@ -8,8 +8,10 @@ drive, and gravity removed as the paper removes it from its measurements (and as
 * torque-velocity (Fig. 11-13): clutch 2+ at 0.2 A (15 N m), motor at 50 rpm (inputs +-6 deg/s),
   joint 2 moved externally, q = 20 deg sin(2 t) (+-40 deg/s), as in `torque-velocity`;
 * safe-energy (Fig. 14): the motor limit of the whole-arm eq. 15 for 10 mJ (joint 2 the only
-  free joint: lambda_max = M_22 = 1.824 kg m^2 -> 50 rpm), the joint tracking +-3.5 deg/s strokes
-  under the arm tracker with pushes of the `safe-energy` experiment.
+  free joint: lambda_max = M_22 = 1.824 kg m^2 -> 50 rpm), commanded below it by the bound on the
+  drive's speed-loop overshoot (`safety.speed_loop_overshoot_rad_s`: joint 2's clutches at up to
+  0.2 A swing the motor's load), the joint tracking +-3.5 deg/s strokes under the arm tracker with
+  pushes of the `safe-energy` experiment. `energy_above_limit_s`: time above 10 mJ outside the pushes.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ import numpy as np
 from mract.arm.control import JointTracker, OpenLoop
 from mract.arm.figures import animate, speeds_vs_bounds
 from mract.arm.loop import simulate_arm
-from mract.arm.model import ArmModel, load_arm
-from mract.arm.safety import energy_limited_motor_rpm
+from mract.arm.model import RPM, ArmModel, load_arm
+from mract.arm.safety import energy_limited_motor_rpm, speed_loop_overshoot_rad_s
 from mract.experiments import safe_energy, torque_velocity
 from mract.experiments.registry import register, write_metrics
 from mract.report import figures
@@ -79,7 +81,12 @@ def run_torque_velocity(model: ArmModel):
 
 def run_safe_energy(model: ArmModel, duration_s: float = safe_energy.DURATION_S, pushes=safe_energy.DISTURBANCES):
     n = model.n
-    rpm = energy_limited_motor_rpm(model, safe_energy.LAMBDA_MAX_J, np.asarray([model.cfg.test_pose_rad]), free=[JOINT])
+    rpm_eq15 = energy_limited_motor_rpm(model, safe_energy.LAMBDA_MAX_J, np.asarray([model.cfg.test_pose_rad]),
+                                        free=[JOINT])
+    # eq. 15 with margin: the drive's PI loop lets the motor overshoot its command when the clutch load
+    # drops, so the command sits below the eq. 15 limit by the loop's overshoot bound
+    overshoot = speed_loop_overshoot_rad_s(model, [JOINT], safe_energy.I_MAX_A, rpm_eq15 * RPM)
+    rpm = rpm_eq15 - overshoot / RPM
     q_pose = np.asarray(model.cfg.test_pose_rad, dtype=float)
     w = math.radians(safe_energy.RECIPROCATE_DEG_S)
     half = safe_energy.HALF_PERIOD_S
@@ -117,9 +124,16 @@ def run_safe_energy(model: ArmModel, duration_s: float = safe_energy.DURATION_S,
         if np.any(window):
             peaks.append(float((np.max(qd[window]) if peak > 0 else np.min(qd[window])) * DEG))
     lam = safe_energy.LAMBDA_MAX_J
+    over = (energy > lam * (1 + 1e-9)) & ~pushing
+    motor = res.log["motor_rad_s"] / RPM
     metrics = {
         "lambda_max_J": lam,
-        "motor_limit_rpm": rpm,
+        "motor_limit_rpm": rpm_eq15,
+        "motor_command_rpm": rpm,
+        "speed_loop_overshoot_bound_rpm": overshoot / RPM,
+        "motor_rpm_max": float(motor.max()),
+        "motor_rpm_max_outside_disturbance": float(motor[~pushing].max()),
+        "energy_above_limit_s": float(np.sum(over) * res.dt),
         "input_velocity_deg_s": model.beta[JOINT] * rpm * 2 * math.pi / 60 * DEG,
         "peak_velocities_deg_s": peaks,
         "max_energy_mJ": float(energy.max() * 1e3),

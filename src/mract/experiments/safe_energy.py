@@ -166,6 +166,7 @@ def _figures(act, res) -> dict:
         "plant_step_ms": res.dt * 1e3,
         "energy_over_limit_s": float(np.sum(over) * res.dt),
         "energy_over_limit_outside_disturbance_s": float(np.sum(over & ~pushing) * res.dt),
+        "energy_above_limit_s": float(np.sum(over & ~pushing) * res.dt),  # issue 20's name, the same measure
         "max_energy_mJ": float(energy.max() * 1e3),
         "max_energy_outside_disturbance_mJ": float(energy[~pushing].max() * 1e3),
         "max_speed_outside_disturbance_deg_s": float(np.max(np.abs(qd[~pushing])) * DEG),
