@@ -5,7 +5,7 @@ from mract.experiments import registry
 
 def test_tracking_and_motor_coupling(tmp_path):
     out = tmp_path / "ct"
-    m = registry.get("cobot-tracking").run(None, out, duration_s=1.6, brake_start_s=0.9)
+    m = registry.get("cobot-tracking").run(None, out, duration_s=1.6, brake_start_s=0.9, governor_contacts=4)
     rms = m["tracking_rms_deg"]
     assert max(rms["j1"], rms["j2"], rms["j3"]) < 3.0
     # without the model's gravity compensation the elbow sags
@@ -17,3 +17,9 @@ def test_tracking_and_motor_coupling(tmp_path):
     assert drops["j4"] / drops["j1"] == __import__("pytest").approx(2.5 / 2.0, rel=1e-6)  # beta_4 / beta_1
     assert m["complementarity_residual_max"] <= 1e-9
     assert list(out.glob("*.png")) and list(out.glob("*.gif")) and list(out.glob("*.parquet"))
+
+    # the governor: the path followed more slowly, every contact within its region's limit
+    assert m["governor_contacts"] == 4 and m["region_limit_violations"] == 0
+    assert 0.0 < m["governor_speed_ratio"] < 1.0
+    assert max(m["tracking_rmse_deg"].values()) < 10.0
+    assert (out / "cobot_tracking_contact_force.png").exists()

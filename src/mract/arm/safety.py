@@ -215,11 +215,16 @@ def push_torques(model: ArmModel, current_a: float, motor_rad_s: float) -> np.nd
 LEVER_TOL_M = 1e-9  # |J_nk| below this: joint k does not move the tool along n (m per rad)
 
 
-def push_forces(terms: dict, normals: np.ndarray, torques: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(P_qs, P_dyn) along each normal, N (see the block comment above)."""
+def push_forces(terms: dict, normals: np.ndarray, torques: np.ndarray,
+                torques_neg: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(P_qs, P_dyn) along each normal, N (see the block comment above). torques: what each pair pushes
+    with in the positive direction (its CCW clutch); torques_neg: in the negative one (its CW clutch),
+    default the same (an antagonistic pair can cap its two directions differently)."""
     jn = normals @ terms["J"]
     g = terms["g"]
-    tb = np.maximum(torques[None, :] - np.sign(jn) * g[None, :], 0.0)
+    t_neg = torques if torques_neg is None else np.asarray(torques_neg, float)
+    t_dir = np.where(jn >= 0.0, torques[None, :], t_neg[None, :])
+    tb = np.maximum(t_dir - np.sign(jn) * g[None, :], 0.0)
     lever = np.abs(jn)
     ratio = np.where(lever > LEVER_TOL_M, tb / np.maximum(lever, LEVER_TOL_M), np.finfo(float).max)
     p_qs = ratio.min(axis=1)
@@ -227,7 +232,8 @@ def push_forces(terms: dict, normals: np.ndarray, torques: np.ndarray) -> tuple[
     jm = jn @ terms["Minv"]
     inv_mn = np.einsum("dk,dk->d", jm, jn)
     m_n = np.where(inv_mn > 0, 1.0 / np.maximum(inv_mn, 1e-300), 0.0)
-    p_dyn = np.maximum(m_n * (np.abs(jm) @ torques - jm @ g), 0.0)
+    t_dyn = np.where(jm >= 0.0, torques[None, :], t_neg[None, :])
+    p_dyn = np.maximum(m_n * (np.einsum("dk,dk->d", np.abs(jm), t_dyn) - jm @ g), 0.0)
     return p_qs, p_dyn
 
 
