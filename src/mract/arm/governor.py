@@ -69,8 +69,10 @@ def clutch_caps(model: ArmModel, g: np.ndarray, table: TorqueTable) -> np.ndarra
     return caps
 
 
-def pose_schedule(model: ArmModel, q, qd_ref, table: TorqueTable, regions=None) -> tuple[float, np.ndarray]:
-    """(safe motor speed rad/s, per-clutch current caps A) at reference pose q moving at qd_ref."""
+def pose_schedule(model: ArmModel, q, qd_ref, table: TorqueTable, regions=None,
+                  motor_max_rad_s: float | None = None) -> tuple[float, np.ndarray]:
+    """(safe motor speed rad/s, per-clutch current caps A) at reference pose q moving at qd_ref; the
+    velocity-product torques are bounded at the motor's largest command `motor_max_rad_s`."""
     names = list(model.cfg.regions) if regions is None else list(regions)
     terms = safety.pose_terms(model, q)
     caps = clutch_caps(model, terms["g"], table)
@@ -89,7 +91,8 @@ def pose_schedule(model: ArmModel, q, qd_ref, table: TorqueTable, regions=None) 
             continue
         normal = (v / speed)[None, :]
         pt = dict(terms, J=jac)
-        p_qs, p_dyn = safety.push_forces(pt, normal, t_pos, t_neg)
+        p_qs, p_dyn = safety.push_forces(pt, normal, t_pos, t_neg,
+                                         motor_rad_s=w_cap if motor_max_rad_s is None else motor_max_rad_s)
         push = max(float(p_qs[0]), float(p_dyn[0]))
         for rn in names:
             region = model.cfg.regions[rn]
@@ -127,7 +130,7 @@ class GovernedTracker:
         if governed:
             from scipy.ndimage import minimum_filter1d
 
-            w_s = np.array([pose_schedule(model, q_ref[i], qd_ref[i], self.table, regions)[0] for i in range(n_s)])
+            w_s = np.array([pose_schedule(model, q_ref[i], qd_ref[i], self.table, regions, self.w_max)[0] for i in range(n_s)])
             w_s = np.minimum(w_s, np.concatenate([w_s[1:], w_s[-1:]]))  # the two neighbours' smaller
             look = max(1, int(round(LOOKAHEAD_S * SCHEDULE_HZ)))
             ahead = minimum_filter1d(w_s, size=look + 1, origin=-(look // 2), mode="nearest")

@@ -164,7 +164,8 @@ def kinetic_only_safe_motor_rpm(model: ArmModel, region_name: str, poses: np.nda
 #
 # with J_n = n^T J the tool Jacobian along n and tau the pair torques, each |tau_k| <= T_k(i) + k_b,k
 # 2 beta_k w (T_m of the pushing clutch at the current cap i, plus its viscous torque at a slip of at most
-# 2 beta_k w inside the active region). The largest push along n is therefore
+# 2 beta_k w inside the active region), and the velocity-product torques |C(q, q') q'|_k <= sum_ij |Q_k,ij|
+# beta_i beta_j w^2 (Q from Pinocchio by polarization) add to either sign. The largest push along n is
 #
 #     P_dyn = max(0, m_n sum_k (|(J_n M^-1)_k| T_k - (J_n M^-1)_k g_k))     (a rigid contact's force),
 #     P_qs  = min over k with J_nk != 0 of max(0, T_k - sgn(J_nk) g_k) / |J_nk|
@@ -196,13 +197,41 @@ def contact_normals(count: int = 64) -> np.ndarray:
     return np.column_stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
 
 
+def coriolis_forms(model: ArmModel, q) -> np.ndarray:
+    """Q (n, n, n) with the velocity-product torques (C(q, v) v)_k = v^T Q_k v, by polarization of
+    Pinocchio's bias forces less gravity (RNEA)."""
+    pin = model.pin
+    n = model.n
+    g = pin.computeGeneralizedGravity(model.model, model.data, q).copy()
+
+    def c(v):
+        return pin.nonLinearEffects(model.model, model.data, q, v) - g
+
+    eye = np.eye(n)
+    diag = [c(eye[i]) for i in range(n)]
+    Q = np.zeros((n, n, n))
+    for i in range(n):
+        Q[:, i, i] = diag[i]
+        for j in range(i + 1, n):
+            Q[:, i, j] = Q[:, j, i] = 0.5 * (c(eye[i] + eye[j]) - diag[i] - diag[j])
+    return Q
+
+
 def pose_terms(model: ArmModel, q) -> dict:
-    """What the region check needs at pose q: tool Jacobian J (3 x n), M^-1, gravity g, lambda_max(M)."""
+    """What the region check needs at pose q: tool Jacobian J (3 x n), M^-1, gravity g, lambda_max(M), and
+    |Q| (the velocity-product torques' forms, for their bound inside the active region)."""
     q = np.asarray(q, float)
     pos, jac = model.tool_jacobian(q)
     M = model.mass_matrix(q)
     g = model.pin.computeGeneralizedGravity(model.model, model.data, q).copy()
-    return {"q": q, "p": pos, "J": jac, "Minv": np.linalg.inv(M), "g": g, "lambda": float(np.linalg.eigvalsh(M)[-1])}
+    return {"q": q, "p": pos, "J": jac, "Minv": np.linalg.inv(M), "g": g, "lambda": float(np.linalg.eigvalsh(M)[-1]),
+            "Qabs": np.abs(coriolis_forms(model, q)), "beta": model.beta}
+
+
+def velocity_torques(terms: dict, motor_rad_s: float) -> np.ndarray:
+    """|C(q, q') q'|_k <= sum_ij |Q_k,ij| beta_i beta_j w^2 inside every active region (|q'_i| <= beta_i w)."""
+    b = terms["beta"] * abs(motor_rad_s)
+    return np.einsum("kij,i,j->k", terms["Qabs"], b, b)
 
 
 def push_torques(model: ArmModel, current_a: float, motor_rad_s: float) -> np.ndarray:
@@ -213,17 +242,24 @@ def push_torques(model: ArmModel, current_a: float, motor_rad_s: float) -> np.nd
 
 
 LEVER_TOL_M = 1e-9  # |J_nk| below this: joint k does not move the tool along n (m per rad)
+# The push is held at its value at the first touch, while the pose (so J_n, m_n, g) moves over the contact
+# travel and the joints the contact force drives out of their active regions change the velocity terms:
+# PUSH_MARGIN covers that. Without it 1 of 1,600 simulated contacts (clamped upper arm, 0.59 A, 289 rpm)
+# exceeded the bound by 0.5 % in force (`tests/arm/test_arm_contact_bound.py` samples 800 of them).
+PUSH_MARGIN = 1.05
 
 
 def push_forces(terms: dict, normals: np.ndarray, torques: np.ndarray,
-                torques_neg: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                torques_neg: np.ndarray | None = None, motor_rad_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """(P_qs, P_dyn) along each normal, N (see the block comment above). torques: what each pair pushes
     with in the positive direction (its CCW clutch); torques_neg: in the negative one (its CW clutch),
-    default the same (an antagonistic pair can cap its two directions differently)."""
+    default the same (an antagonistic pair can cap its two directions differently). The velocity-product
+    torques at joint speeds inside the active regions of `motor_rad_s` push too (either sign)."""
     jn = normals @ terms["J"]
     g = terms["g"]
+    cv = velocity_torques(terms, motor_rad_s) if "Qabs" in terms else np.zeros_like(g)
     t_neg = torques if torques_neg is None else np.asarray(torques_neg, float)
-    t_dir = np.where(jn >= 0.0, torques[None, :], t_neg[None, :])
+    t_dir = np.where(jn >= 0.0, torques[None, :], t_neg[None, :]) + cv[None, :]
     tb = np.maximum(t_dir - np.sign(jn) * g[None, :], 0.0)
     lever = np.abs(jn)
     ratio = np.where(lever > LEVER_TOL_M, tb / np.maximum(lever, LEVER_TOL_M), np.finfo(float).max)
@@ -232,9 +268,9 @@ def push_forces(terms: dict, normals: np.ndarray, torques: np.ndarray,
     jm = jn @ terms["Minv"]
     inv_mn = np.einsum("dk,dk->d", jm, jn)
     m_n = np.where(inv_mn > 0, 1.0 / np.maximum(inv_mn, 1e-300), 0.0)
-    t_dyn = np.where(jm >= 0.0, torques[None, :], t_neg[None, :])
+    t_dyn = np.where(jm >= 0.0, torques[None, :], t_neg[None, :]) + cv[None, :]
     p_dyn = np.maximum(m_n * (np.einsum("dk,dk->d", np.abs(jm), t_dyn) - jm @ g), 0.0)
-    return p_qs, p_dyn
+    return PUSH_MARGIN * p_qs, PUSH_MARGIN * p_dyn
 
 
 def kinetic_coefficient(model: ArmModel, terms: dict, normals: np.ndarray, region: BodyRegion,
@@ -265,7 +301,8 @@ def force_bound(region: BodyRegion, push_N, e0_J):
 def contact_bound(model: ArmModel, region: BodyRegion, terms: dict, normals, current_a: float, motor_rad_s: float,
                   clamped: bool = False):
     """(F_hat N, E_hat J, P_qs N) along each normal at pose `terms`, clutch current cap and motor speed."""
-    p_qs, p_dyn = push_forces(terms, np.atleast_2d(normals), push_torques(model, current_a, motor_rad_s))
+    p_qs, p_dyn = push_forces(terms, np.atleast_2d(normals), push_torques(model, current_a, motor_rad_s),
+                              motor_rad_s=motor_rad_s)
     e0 = kinetic_coefficient(model, terms, np.atleast_2d(normals), region, clamped) * motor_rad_s**2
     f, e = force_bound(region, np.maximum(p_qs, p_dyn), e0)
     return f, e, p_qs
@@ -300,7 +337,7 @@ def region_check(model: ArmModel, region_name: str, poses: np.ndarray | None = N
     clamp_max = 0.0
     for q in poses:
         terms = pose_terms(model, q)
-        p_qs, p_dyn = push_forces(terms, normals, torques)
+        p_qs, p_dyn = push_forces(terms, normals, torques, motor_rad_s=w_cap)  # velocity terms at full speed
         push = np.maximum(p_qs, p_dyn)
         clamp_max = max(clamp_max, float(p_qs.max()))
         c = kinetic_coefficient(model, terms, normals, region, clamped)

@@ -125,8 +125,10 @@ def run(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 
             # the run-time monitor at 1 kHz on the logged signals only (windowed, own model, FD accelerations)
             seen = decimated(res, every)
             tm = np.column_stack([seen.log[f"j{k + 1}{side}_t_m_Nm"] for k in range(model.n) for side in ("pos", "neg")])
-            mon = windowed_monitor(model, seen, monitor_inputs(model, seen, disturbance, contact), tm, qd0,
-                                   contact_force=seen.log["contact_force_N"])
+            f_log = res.log["contact_force_N"]
+            peak = f_log[: len(f_log) // every * every].reshape(-1, every).max(axis=1)
+            mon = windowed_monitor(model, seen, monitor_inputs(model, seen, disturbance, contact, peak), tm, qd0,
+                                   contact_force=peak)
             # the bound known before the run: the config, this run's torque budget, speeds and currents
             budget = np.array([abs(disturbance.amp[k]) for k in range(model.n)])
             prior = apriori_bounds(model, budget, np.abs(qd0), rpm, maxima, CURRENT_CAP_A, 0.0)
@@ -243,15 +245,16 @@ def fault_run(model: ArmModel, plant_beta_model: ArmModel, rng, case: str):
     return res, disturbance, tm, plant.beta * w, k
 
 
-def monitor_inputs(model: ArmModel, res, disturbance, contact=None):
+def monitor_inputs(model: ArmModel, res, disturbance, contact=None, peak_force=None):
     """The external joint torques the monitor is told at each 1 kHz log row (held per tick, as applied),
-    contact forces as -J^T n F from its own model's Jacobian."""
+    contact forces as -J^T n F from its own model's Jacobian, F the tick's peak (`peak_force`: a peak-hold
+    force sensor; default the logged force)."""
     t = res.log["t_s"]
     tick = np.floor((t - 1e-12) / (1.0 / model.cfg.control.rate_Hz)) / model.cfg.control.rate_Hz
     tau = np.array([disturbance(x) for x in tick])
     if contact is not None:
         normal = contact.normal / np.linalg.norm(contact.normal)
-        force = res.log["contact_force_N"]
+        force = res.log["contact_force_N"] if peak_force is None else peak_force
         q = res.joint("q_rad")
         for r in np.nonzero(force > 0)[0]:
             _, jac = model.tool_jacobian(q[r])
