@@ -71,39 +71,52 @@ def clutch_caps(model: ArmModel, g: np.ndarray, table: TorqueTable) -> np.ndarra
 
 def pose_schedule(model: ArmModel, q, qd_ref, table: TorqueTable, regions=None,
                   motor_max_rad_s: float | None = None) -> tuple[float, np.ndarray]:
-    """(safe motor speed rad/s, per-clutch current caps A) at reference pose q moving at qd_ref; the
-    velocity-product torques are bounded at the motor's largest command `motor_max_rad_s`."""
+    """(safe motor speed rad/s, per-clutch current caps A) at reference pose q moving at qd_ref. The
+    velocity-product torques grow with the speed itself, so the speed is the largest w (bisection, at most
+    `motor_max_rad_s`) whose bound, with those torques taken at w, still allows w."""
     names = list(model.cfg.regions) if regions is None else list(regions)
     terms = safety.pose_terms(model, q)
     caps = clutch_caps(model, terms["g"], table)
     w_cap = model.cfg.motor.speed_limit_rpm * RPM
+    w_top = w_cap if motor_max_rad_s is None else min(w_cap, motor_max_rad_s)
     visc = model.kb * 2.0 * model.beta * w_cap
     t_pos, t_neg = table.torque_at(caps[0::2]) + visc, table.torque_at(caps[1::2]) + visc
     if np.any(np.where(terms["g"] >= 0, t_pos, t_neg) < np.abs(terms["g"])):
         return 0.0, caps
-    w = w_cap
+    moving = []
     for name in CONTACT_POINTS:
-        frame = model.model.getFrameId(name)
-        jac = _point_jacobian(model, q, frame)
+        jac = _point_jacobian(model, q, model.model.getFrameId(name))
         v = jac @ qd_ref
         speed = float(np.linalg.norm(v))
-        if speed < MIN_POINT_SPEED:
-            continue
-        normal = (v / speed)[None, :]
-        pt = dict(terms, J=jac)
-        p_qs, p_dyn = safety.push_forces(pt, normal, t_pos, t_neg,
-                                         motor_rad_s=w_cap if motor_max_rad_s is None else motor_max_rad_s)
-        push = max(float(p_qs[0]), float(p_dyn[0]))
-        for rn in names:
-            region = model.cfg.regions[rn]
-            f_t, f_qs = safety.region_limits(region, model.cfg.contact_area_cm2)
-            if 2.0 * push >= f_t or p_qs[0] > f_qs:
-                return 0.0, caps
-            c = float(safety.kinetic_coefficient(model, pt, normal, region)[0])
-            e0_max = f_t * (f_t - 2.0 * push) / (2.0 * region.stiffness_N_per_m)
-            if c > 0:
-                w = min(w, math.sqrt(e0_max / c))
-    return w, caps
+        if speed >= MIN_POINT_SPEED:
+            moving.append((dict(terms, J=jac), (v / speed)[None, :]))
+
+    def allowed(w_vel: float) -> float:
+        w = w_cap
+        for pt, normal in moving:
+            p_qs, p_dyn = safety.push_forces(pt, normal, t_pos, t_neg, motor_rad_s=w_vel)
+            push = max(float(p_qs[0]), float(p_dyn[0]))
+            for rn in names:
+                region = model.cfg.regions[rn]
+                f_t, f_qs = safety.region_limits(region, model.cfg.contact_area_cm2)
+                if 2.0 * push >= f_t or p_qs[0] > f_qs:
+                    return 0.0
+                c = float(safety.kinetic_coefficient(model, pt, normal, region)[0])
+                if c > 0:
+                    w = min(w, math.sqrt(f_t * (f_t - 2.0 * push) / (2.0 * region.stiffness_N_per_m) / c))
+        return w
+
+    lo = allowed(w_top)  # velocity terms at the top speed: safe at any speed up to it
+    if lo >= w_top:
+        return w_top, caps
+    hi = w_top
+    for _ in range(10):
+        mid = 0.5 * (lo + hi)
+        if allowed(mid) >= mid:
+            lo = mid
+        else:
+            hi = mid
+    return lo, caps
 
 
 class GovernedTracker:
