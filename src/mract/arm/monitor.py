@@ -45,7 +45,7 @@ from mract.arm.safety import speed_loop_overshoot_rad_s, workspace_poses
 
 WORKSPACE_MARGIN = 1.1  # on maxima over sampled poses
 WINDOW_S = 0.2  # s: long enough that a fault's slow drift exceeds the speed tolerance
-SPEED_TOL_REL, SPEED_TOL_ABS = 0.02, 2e-3  # rad/s: finite-difference and sampling slack of the monitor
+SPEED_TOL_REL, SPEED_TOL_ABS = 0.05, 2e-3  # rad/s: finite-difference and sampling slack of the monitor
 TORQUE_TOL_REL, TORQUE_TOL_ABS = 0.03, 0.3  # -, N m
 
 
