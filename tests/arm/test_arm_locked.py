@@ -1,7 +1,6 @@
 """The arm with joints 1, 3, 4, 5 locked: joint 2 reproduces the 1-DOF paper C results."""
 
 import json
-
 import math
 
 import pytest

@@ -97,7 +97,7 @@ def test_kernel_counts_cap_hits_and_logs_no_infinity(arm):
 
 
 def test_tracker_model_with_mismatched_masses(arm):
-    ref = lambda t: (np.asarray(arm.cfg.test_pose_rad), np.zeros(arm.n))  # noqa: E731
+    ref = lambda t: (np.asarray(arm.cfg.test_pose_rad), np.zeros(arm.n))
     exact = JointTracker(arm.cfg, ref, 100.0)
     heavy = JointTracker(arm.cfg, ref, 100.0, model_error=0.2)
     q = np.array([0.2, 0.5, 0.4, 0.1, 0.0])

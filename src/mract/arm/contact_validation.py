@@ -19,7 +19,12 @@ import numpy as np
 from mract.arm.control import OpenLoop
 from mract.arm.loop import Contact, simulate_arm
 from mract.arm.model import RPM, ArmModel
-from mract.arm.safety import collaborative_poses, contact_bound, kinetic_coefficient, pose_terms
+from mract.arm.safety import (
+    collaborative_poses,
+    contact_bound,
+    kinetic_coefficient,
+    pose_terms,
+)
 
 DURATION_S = 0.25  # longer than the slowest contact's rise to its peak at the lowest speed drawn
 CLAMPED_MASS_KG = 1e6

@@ -21,7 +21,7 @@ from the controller's own model, paper C's allocation) with that schedule: a Pyt
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -159,7 +159,7 @@ class GovernedTracker:
         self.s = 0.0
         self.log = []  # (t, s, ratio, motor command rad/s) per tick
 
-    def fresh(self) -> "GovernedTracker":
+    def fresh(self) -> GovernedTracker:
         """A copy with the same schedule and a fresh controller state (for reruns of the same motion)."""
         import copy
 

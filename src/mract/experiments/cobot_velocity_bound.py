@@ -28,11 +28,16 @@ from pathlib import Path
 import numpy as np
 
 from mract.arm.bounds import energy_bound, joint_bounds
-from mract.arm.monitor import WINDOW_S, apriori_bounds, windowed_monitor, workspace_maxima
 from mract.arm.control import OpenLoop
 from mract.arm.figures import animate, speeds_vs_bounds
 from mract.arm.loop import ArmResult, Contact, simulate_arm
 from mract.arm.model import RPM, ArmModel, load_arm
+from mract.arm.monitor import (
+    WINDOW_S,
+    apriori_bounds,
+    windowed_monitor,
+    workspace_maxima,
+)
 from mract.experiments.registry import register, write_metrics
 from mract.report import figures
 from mract.report.console import progress
