@@ -158,6 +158,24 @@ def test_thermal_config_coil_temperature_matches_simulate(tmp_path):
     assert temps["c0_coil_C"][-1] > temps["c0_coil_C"][0] + 0.1  # it heats
 
 
+def test_two_instances_in_one_process_and_a_clean_exit(joint_fmu, tmp_path):
+    """pythonfmu 0.7's loader mishandles a reference to the entry module (mract.fmu.build._SCRIPT):
+    without the fix a second instance fails to instantiate and the process aborts at exit with a
+    corrupted heap. A fresh interpreter runs the FMU twice and must exit 0."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import fmpy, sys\n"
+            "for _ in range(2):\n"
+            "    r = fmpy.simulate_fmu(sys.argv[1], stop_time=0.01, step_size=0.001, output=['qd_rad_s'])\n"
+            "print(len(r))\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    p = subprocess.run([sys.executable, "-c", code, str(joint_fmu)], capture_output=True, text=True, env=env,
+                       timeout=120)
+    assert p.returncode == 0 and p.stdout.strip() == "11", (p.returncode, p.stdout, p.stderr[-2000:])
+
+
 def test_bundle_carries_the_source(tmp_path):
     import zipfile
 

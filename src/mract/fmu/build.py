@@ -26,16 +26,23 @@ except ImportError:
     if os.path.isdir(_src):
         sys.path.append(_src)
 
-from mract.fmu import slave as _slave
+import ctypes
 
-# pythonfmu 0.7's loader runs this file again in the module's namespace at each instantiation and then
-# releases one reference to that namespace it never took (PyModule_GetDict is borrowed): each run
-# pins the namespace once more, so a second instance in the same process finds it intact
-_slave.PINNED.append(globals())
+from mract.fmu.slave import ActuatorSlave
 
 
-class {cls}(_slave.ActuatorSlave):
+class {cls}(ActuatorSlave):
     pass
+
+
+# pythonfmu 0.7's loader imports this module, runs this file once more with the module's namespace as
+# globals (and fresh locals), takes the class from the module, then releases a reference to that
+# namespace it never took (PyModule_GetDict's is borrowed). In that second run: take the reference it
+# will release, and drop the module from sys.modules, so the module and its namespace are freed with
+# balanced counts and the next instance in the same process imports a fresh one.
+if locals() is not globals():
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
+    sys.modules.pop(__name__, None)
 '''
 
 

@@ -34,7 +34,6 @@ from mract import config as cfg
 from mract.sim.stepper import Stepper
 
 CONFIG_FILE = "actuator.toml"
-PINNED: list = []  # the entry scripts' namespaces (see mract.fmu.build._SCRIPT)
 FIXED_KEYS = ("clutch.count",)  # sets the model's inputs and outputs, so it is not a parameter
 
 
