@@ -95,12 +95,14 @@ def experiment(name: str = typer.Argument(..., help="registered experiment name"
 
 @app.command()
 def reproduce(out: Path = typer.Option(Path("reports"), "--out", help="output directory"),
-              only: Optional[str] = typer.Option(None, "--only", help="comma-separated experiment names")):
-    """Run every registered experiment and write report.md and metrics.json keyed by experiment."""
+              only: Optional[str] = typer.Option(None, "--only", help="comma-separated experiment names"),
+              full: bool = typer.Option(False, "--full", help="run every experiment's complete set (default: the "
+                                        "quick mode, a shorter run of each that keeps its headline figure)")):
+    """Run every registered experiment and write report.html, report.md and metrics.json keyed by experiment."""
     from mract.report.reproduce import reproduce_all
 
     names = [s.strip() for s in only.split(",")] if only else None
-    reproduce_all(out, names)
+    reproduce_all(out, names, full=full)
 
 
 def _register_subcommands() -> None:

@@ -58,7 +58,7 @@ def _arx(fit_run, val_run):
           smoke_kwargs={"series": ("A",)},
           summary="MR device models on measured MR damper data (Labcontrol, MIT): held-out NRMSE per family "
                   "vs a static degree-5 polynomial",
-          reference={"best_nrmse": "~0.18 (issue 12: literature models fitted with scipy)"})
+          reference={"best_nrmse": "~0.18 (literature models fitted by least squares)"})
 def run(config_ref: str | Path | None, out: Path, series: tuple = tuple(SERIES)) -> dict:
     for s in series:
         if s not in SERIES:

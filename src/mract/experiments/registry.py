@@ -30,6 +30,9 @@ class Experiment:
     config_kind: str = "actuator"
     # keyword arguments that make a short run of the same code path, for smoke tests
     smoke_kwargs: dict = field(default_factory=dict)
+    # keyword arguments of the quick mode `mract reproduce` (and `make demo`) runs by default: a shorter
+    # run that keeps the experiment's headline figure; `mract reproduce --full` passes none
+    quick_kwargs: dict = field(default_factory=dict)
 
 
 REGISTRY: dict[str, Experiment] = {}
@@ -39,7 +42,7 @@ CONFIG_KINDS = ("actuator", "arm", "design-spec", "none")
 
 
 def register(name: str, *, default_config: str, paper: str, summary: str, reference: dict | None = None,
-             config_kind: str = "actuator", smoke_kwargs: dict | None = None):
+             config_kind: str = "actuator", smoke_kwargs: dict | None = None, quick_kwargs: dict | None = None):
     """Decorator that adds an experiment function to the registry under `name`."""
     assert config_kind in CONFIG_KINDS, config_kind
 
@@ -54,7 +57,7 @@ def register(name: str, *, default_config: str, paper: str, summary: str, refere
         run.__doc__ = fn.__doc__
         run.__wrapped__ = fn
         REGISTRY[name] = Experiment(name, run, default_config, paper, summary, reference or {}, config_kind,
-                                    smoke_kwargs or {})
+                                    smoke_kwargs or {}, quick_kwargs or {})
         return fn
 
     return wrap

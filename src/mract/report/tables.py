@@ -13,6 +13,17 @@ from __future__ import annotations
 
 CAL, VAL = "calibration", "validation"
 
+# section titles of the reports, by an experiment's `paper`; "-" and "mract" are experiments beyond the papers
+PAPER_TITLES = {"A": "Paper A - FPGA torque linearization with Hall-sensor feedback",
+                "B": "Paper B - design and control of a 150 N m-class MR actuator",
+                "C": "Paper C - antagonistic MR clutch pairs, bounded output",
+                "-": "Beyond the papers: measured MR device data",
+                "mract": "Beyond the papers: mract's own experiments"}
+
+KIND_NOTE = ("calibration: a plant parameter or input was tuned so that the paper's method lands on this number "
+             "(docs/calibration.md), so agreement there is by construction; validation: nothing was fitted to it, "
+             "so the row is a prediction.")
+
 # (quantity, paper's figure, path for the paper's method, path for mract's method or None, kind)
 ROWS = {
     "A": [
@@ -77,17 +88,21 @@ def _cell(metrics: dict, path, fmt) -> str:
     return "n/a" if value is None else fmt(value)
 
 
+def paper_rows(metrics: dict, fmt) -> dict[str, list[tuple[str, str, str, str, str]]]:
+    """Per paper: (quantity, paper's figure, ours with the paper's method, ours with mract's, kind) as text."""
+    return {paper: [(quantity, paper_value, _cell(metrics, ours_paper, fmt), _cell(metrics, ours_mract, fmt), kind)
+                    for quantity, paper_value, ours_paper, ours_mract, kind in rows]
+            for paper, rows in ROWS.items()}
+
+
 def paper_tables(metrics: dict, fmt) -> list[str]:
     """Markdown lines: one comparison table per paper, each row marked calibration or validation."""
-    lines = ["*calibration*: a plant parameter or input was tuned so that the paper's method lands on this "
-             "number (docs/calibration.md), so agreement there is by construction; *validation*: nothing was "
-             "fitted to it, so the row is a prediction.", ""]
-    for paper, rows in ROWS.items():
+    lines = [KIND_NOTE.replace("calibration:", "*calibration*:").replace("validation:", "*validation*:"), ""]
+    for paper, rows in paper_rows(metrics, fmt).items():
         lines += [f"**Paper {paper}**", "",
                   "| quantity | paper | mract, paper's method | mract, mract's method | kind |",
                   "| --- | --- | --- | --- | --- |"]
         for quantity, paper_value, ours_paper, ours_mract, kind in rows:
-            lines.append(f"| {quantity} | {paper_value} | {_cell(metrics, ours_paper, fmt)} | "
-                         f"{_cell(metrics, ours_mract, fmt)} | *{kind}* |")
+            lines.append(f"| {quantity} | {paper_value} | {ours_paper} | {ours_mract} | *{kind}* |")
         lines.append("")
     return lines
