@@ -8,6 +8,7 @@ PKGS=(
   qemu-system-arm                                        # firmware-in-the-loop (netduinoplus2)
   clang libclang-rt-14-dev                               # libFuzzer and sanitizers
   cmake                                                  # firmware host build
+  chromium                                               # report.html browser test (tests/report/test_browser.py)
 )
 missing=()
 for p in "${PKGS[@]}"; do

@@ -13,6 +13,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,6 +57,11 @@ def fmt(v) -> str:
 
 def _e(text) -> str:
     return html.escape(str(text), quote=True)
+
+
+def _prose(text: str) -> str:
+    """Escaped text with `code` spans."""
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", _e(text))
 
 
 def _anchor(name: str) -> str:
@@ -153,7 +159,7 @@ def plotly_js() -> str:
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;color:#1d2327;background:#fafafa}
 header{background:#1f3b57;color:#fff;padding:18px 28px}header h1{margin:0 0 6px 0;font-size:24px}
-header p{margin:2px 0;opacity:.9}main{padding:10px 28px 40px 28px;max-width:1200px}
+header p{margin:2px 0;opacity:.9}header a{color:#cfe3ff}header code{color:#fff}main{padding:10px 28px 40px 28px;max-width:1200px}
 nav{background:#fff;border-bottom:1px solid #ddd;padding:8px 28px;font-size:13px;line-height:1.9}
 nav a{margin-right:12px;color:#1f3b57}section{background:#fff;border:1px solid #e2e2e2;border-radius:6px;
 padding:6px 18px 14px 18px;margin:16px 0}h2{border-bottom:1px solid #eee;padding-bottom:4px}
@@ -183,7 +189,7 @@ def _summary_html(metrics: dict) -> str:
 def _section_html(out: Path, s: Section, figures: dict) -> str:
     folder = out / s.folder
     parts = [f'<section id="{_anchor(s.name)}" class="experiment"><h2><code>{_e(s.name)}</code></h2>',
-             f"<p>{_e(s.summary)}</p><p>{_e(tables.PAPER_TITLES.get(s.paper, s.paper))}; "
+             f"<p>{_prose(s.summary)}</p><p>{_e(tables.PAPER_TITLES.get(s.paper, s.paper))}; "
              f'<span class="mode">{_e(s.mode)} mode</span>, {s.seconds:.1f} s.</p>']
     if "error" in s.metrics:
         parts.append(f'<p class="failed"><strong>Failed:</strong> {_e(s.metrics["error"])}</p></section>')
@@ -234,7 +240,7 @@ def render(out: Path, sections: list[Section], metrics: dict, mode_note: str) ->
             "<header><h1>mract reproduction report</h1>"
             "<p>Every number was computed by <code>mract reproduce</code> on the virtual bench; each experiment's "
             "folder holds its data (Parquet), metrics.json and figures.</p>"
-            f"<p>{_e(mode_note)}</p><p>{links}</p></header>"
+            f"<p>{_prose(mode_note)}</p><p>{links}</p></header>"
             f"<nav>{nav}</nav><main>{''.join(body)}</main>"
             f"<script>{script}</script></body></html>\n")
 
