@@ -22,3 +22,17 @@ def test_experiments_get_an_absolute_out_dir(tmp_path, monkeypatch):
         REGISTRY.pop("probe-out")
     assert seen["out"] == tmp_path / "rel" / "dir"
     assert seen["out"].is_dir()
+
+
+def test_quick_kwargs_are_parameters_of_their_experiment():
+    """`mract reproduce` (quick mode) passes each experiment's quick_kwargs to its run function."""
+    import inspect
+
+    from mract.experiments.registry import load_all
+
+    load_all()
+    quick = {name: exp for name, exp in REGISTRY.items() if exp.quick_kwargs}
+    assert len(quick) >= 10
+    for name, exp in quick.items():
+        params = inspect.signature(exp.run.__wrapped__).parameters
+        assert set(exp.quick_kwargs) <= set(params), (name, set(exp.quick_kwargs) - set(params))

@@ -72,6 +72,7 @@ def run_variant(model: ArmModel, region, variant: str, motor_rpm: float):
 
 
 @register("cobot-collision", default_config="cobot-5dof", paper="C", config_kind="arm",
+          quick_kwargs={"regions": ["hand"]},
           smoke_kwargs={"regions": ["hand"]},
           summary="ISO/TS 15066 transient collisions of the 5-DOF arm: MR at the safe speed, MR at full speed, geared",
           reference={})

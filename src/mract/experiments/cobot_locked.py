@@ -131,6 +131,7 @@ def run_safe_energy(model: ArmModel, duration_s: float = safe_energy.DURATION_S,
 
 
 @register("cobot-locked", default_config="cobot-5dof", paper="C", config_kind="arm",
+          quick_kwargs={"duration_s": 6.0, "pushes": ((2.0, 1.6, -17.77),)},
           smoke_kwargs={"duration_s": 6.0, "pushes": ((2.0, 1.6, -17.77),)},
           summary="The 5-DOF arm with joints 1, 3-5 locked: joint 2 reproduces torque-velocity and safe-energy",
           reference={"torque_velocity.switch_velocity_deg_s": "6", "torque_velocity.torque_active_Nm": "15",

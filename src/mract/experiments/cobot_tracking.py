@@ -64,6 +64,7 @@ def _errors(res):
 
 
 @register("cobot-tracking", default_config="cobot-5dof", paper="C", config_kind="arm",
+          quick_kwargs={"duration_s": 1.6, "brake_start_s": 0.9},
           smoke_kwargs={"duration_s": 1.6, "brake_start_s": 0.9},
           summary="5-DOF joint-space tracking with gravity compensation; a brake on joint 3 slows the shared motor",
           reference={})

@@ -79,6 +79,7 @@ def check_run(res, qd0):
 
 
 @register("cobot-velocity-bound", default_config="cobot-5dof", paper="C", config_kind="arm",
+          quick_kwargs={"runs": 40},
           smoke_kwargs={"runs": 6},
           summary="n-DOF Prop. 1 and the whole-arm energy bound on 1,000 seeded random runs of the 5-DOF arm",
           reference={"bound_violations": "0 (proof)", "energy_bound_violations": "0 (proof)",

@@ -35,6 +35,7 @@ DURATION_S, SKIP_S = 4.0, 0.5
 
 
 @register("hall-tracking", default_config="dasa-hall", paper="A",
+          quick_kwargs={"duration_s": 2.0},
           summary="Fig. 7: square, 1 Hz, 5 Hz and multi-sine torque tracking, Hall vs load-cell feedback",
           reference={"rmse_Nm": "config 1 (Hall) close to config 2 (load cell); no RMSE published"},
           smoke_kwargs={"duration_s": 1.0, "references": {"sine-1hz": REFERENCES["sine-1hz"]}})

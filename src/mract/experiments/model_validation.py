@@ -37,6 +37,7 @@ def _rmse(a, b) -> float:
 
 
 @register("model-validation", default_config="dasa-hall", paper="A",
+          quick_kwargs={"duration_s": 5.0},
           summary="Fig. 6: static k B + ARX torque estimate from the Hall field vs the load cell",
           reference={"rmse_multisine_Nm": "0.1635", "rmse_sweptsine_Nm": "0.3527"},
           smoke_kwargs={"duration_s": 3.0})

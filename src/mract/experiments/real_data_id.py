@@ -55,6 +55,7 @@ def _arx(fit_run, val_run):
 
 
 @register("real-data-id", default_config="antagonistic-joint", paper="-", config_kind="none",
+          quick_kwargs={"series": ("A",)},
           smoke_kwargs={"series": ("A",)},
           summary="MR device models on measured MR damper data (Labcontrol, MIT): held-out NRMSE per family "
                   "vs a static degree-5 polynomial",

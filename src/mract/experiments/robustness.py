@@ -161,6 +161,7 @@ def _designed_config(out: Path, designed_config):
 
 
 @register("robustness", default_config="mra-150", paper="mract",
+          quick_kwargs={"plants": 6},
           summary="mract's controller tuned per plant on mra-150, the designed clutch and +-30 % perturbed plants",
           reference={}, smoke_kwargs={"plants": 1, "designed_config": "mra-150"})
 def run(config_ref: str | Path | None, out: Path, plants: int = 200, seed: int = 7, designed_config=None,

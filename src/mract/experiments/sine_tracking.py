@@ -26,6 +26,7 @@ CONTROLLERS = ("sensor-pid", "hall-pid", "model-reference-ff", "mract")  # the f
 
 
 @register("sine-tracking", default_config="mra-150", paper="B",
+          quick_kwargs={"controllers": ("model-reference-ff", "mract")},
           summary="Fig. 9: 0.5/2.5/5/10 Hz sine tracking at 4 N m around 20 N m, every controller",
           reference={"rmse_Nm.0.5.model-reference-ff": "0.45", "rmse_Nm.2.5.model-reference-ff": "1.8",
                      "rmse_Nm.5.model-reference-ff": "degraded (not stated)",

@@ -96,6 +96,7 @@ def current_shape(t, i, t_step: float) -> dict:
 
 
 @register("step-100s", default_config="mra-150", paper="B",
+          quick_kwargs={"duration_s": 20.0},
           summary="Fig. 7: 100 s step; model-reference PID feedforward vs mract's controller",
           reference={"rmse_Nm": "0.21", "max_abs_error_after_settling_Nm": "0.5", "std_Nm": "0.18"},
           smoke_kwargs={"duration_s": 3.0})

@@ -140,6 +140,7 @@ def single_run(act, currents, t_ext, qd0, r):
 
 
 @register("velocity-bound", default_config="antagonistic-joint", paper="C", smoke_kwargs={"runs": 12},
+          quick_kwargs={"runs": 400},
           summary="Prop. 1: |q'| stays under the bound of eq. 6 on 10,000 seeded runs; stuck clutches break "
                   "loose exactly at T_m",
           reference={"max_bound_violation": "0 (proof)", "invariance_violations": "0 (proof)"})
