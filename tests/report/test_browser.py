@@ -30,63 +30,71 @@ _FIGURE_STATE = """() => Array.from(document.querySelectorAll('div.plot')).map(d
 }))"""
 
 
-def inspect(report: Path, screenshot: Path | None = None) -> list[str]:
+@pytest.fixture(scope="module")
+def browser():
+    with playwright.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True,
+                              args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+def inspect(browser, report: Path, screenshot: Path | None = None) -> list[str]:
     """Every problem the browser finds in `report` (empty: the page is good)."""
     problems: list[str] = []
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True,
-                                    args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
-        try:
-            page = browser.new_page(viewport={"width": 1280, "height": 900})
-            page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}") if m.type == "error" else None)
-            page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    try:
+        page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}") if m.type == "error" else None)
+        page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
 
-            def route(r):
-                if r.request.url.startswith("file://") or r.request.url.startswith("data:"):
-                    r.continue_()
-                else:
-                    problems.append(f"network request: {r.request.url}")
-                    r.abort()
+        def route(r):
+            if r.request.url.startswith("file://") or r.request.url.startswith("data:"):
+                r.continue_()
+            else:
+                problems.append(f"network request: {r.request.url}")
+                r.abort()
 
-            page.route("**/*", route)
-            page.goto(report.resolve().as_uri(), wait_until="load")
-            page.wait_for_function("document.querySelectorAll('div.plot').length === "
-                                   "document.querySelectorAll('div.plot.js-plotly-plot').length", timeout=60_000)
-            figures = page.evaluate(_FIGURE_STATE)
-            if not figures:
-                problems.append("no figures")
-            for f in figures:
-                if f["svg"] == 0 or f["lines"] + f["points"] == 0:
-                    problems.append(f"figure {f['id']} not drawn: {f}")
-            ids = set(page.evaluate("() => Array.from(document.querySelectorAll('[id]')).map(e => e.id)"))
-            for href in page.evaluate("() => Array.from(document.querySelectorAll('a[href]')).map(a => a.getAttribute('href'))"):
-                if href.startswith("#"):
-                    if href[1:] not in ids:
-                        problems.append(f"link {href}: no such anchor")
-                elif urlparse(href).scheme:
-                    problems.append(f"link {href}: leaves the report")
-                elif not (report.parent / unquote(href)).is_file():
-                    problems.append(f"link {href}: no such file")
-            counts = page.evaluate("() => Object.fromEntries(Array.from(document.querySelectorAll('table.papers'))"
-                                   ".map(t => [t.dataset.paper, t.querySelectorAll('tr.paper-row').length]))")
-            for paper, rows in tables.ROWS.items():
-                if counts.get(paper) != len(rows):
-                    problems.append(f"summary table of paper {paper}: {counts.get(paper)} rows, expected {len(rows)}")
-            if screenshot is not None:
-                page.screenshot(path=str(screenshot), full_page=False)
-        finally:
-            browser.close()
+        page.route("**/*", route)
+        page.goto(report.resolve().as_uri(), wait_until="load")
+        page.wait_for_function("document.querySelectorAll('div.plot').length === "
+                               "document.querySelectorAll('div.plot.js-plotly-plot').length", timeout=60_000)
+        figures = page.evaluate(_FIGURE_STATE)
+        if not figures:
+            problems.append("no figures")
+        for f in figures:
+            if f["svg"] == 0 or f["lines"] + f["points"] == 0:
+                problems.append(f"figure {f['id']} not drawn: {f}")
+        ids = set(page.evaluate("() => Array.from(document.querySelectorAll('[id]')).map(e => e.id)"))
+        for href in page.evaluate("() => Array.from(document.querySelectorAll('a[href]')).map(a => a.getAttribute('href'))"):
+            if href.startswith("#"):
+                if href[1:] not in ids:
+                    problems.append(f"link {href}: no such anchor")
+            elif urlparse(href).scheme:
+                problems.append(f"link {href}: leaves the report")
+            elif not (report.parent / unquote(href)).is_file():
+                problems.append(f"link {href}: no such file")
+        counts = page.evaluate("() => Object.fromEntries(Array.from(document.querySelectorAll('table.papers'))"
+                               ".map(t => [t.dataset.paper, t.querySelectorAll('tr.paper-row').length]))")
+        for paper, rows in tables.ROWS.items():
+            if counts.get(paper) != len(rows):
+                problems.append(f"summary table of paper {paper}: {counts.get(paper)} rows, expected {len(rows)}")
+        if screenshot is not None:
+            page.screenshot(path=str(screenshot), full_page=False)
+    finally:
+        page.close()
     return problems
 
 
-def test_report_renders_in_chromium(synthetic_report):
+def test_report_renders_in_chromium(browser, synthetic_report):
     shot = synthetic_report.parent / "report.png"
-    problems = inspect(synthetic_report, shot)
+    problems = inspect(browser, synthetic_report, shot)
     assert problems == []
     assert shot.stat().st_size > 10_000
 
 
-def test_a_broken_figure_and_a_dangling_link_fail(synthetic_report, tmp_path):
+def test_a_broken_figure_and_a_dangling_link_fail(browser, synthetic_report):
     """Negative control: the same page with the first figure's data emptied and one link to a file
     that does not exist."""
     text = synthetic_report.read_text()
@@ -96,7 +104,7 @@ def test_a_broken_figure_and_a_dangling_link_fail(synthetic_report, tmp_path):
     report = synthetic_report.parent / "report-broken.html"  # beside the data, so the other links resolve
     report.write_text(broken)
     try:
-        problems = inspect(report)
+        problems = inspect(browser, report)
     finally:
         report.unlink()
     assert any(p.startswith("figure fig-0 not drawn") for p in problems), problems

@@ -17,14 +17,15 @@ from mract.experiments.registry import register, write_metrics
 
 
 @register("design-mra", default_config="mra-150-spec", paper="B", config_kind="design-spec",
+          quick_kwargs={"pareto": False},
           summary="Paper B's constrained GA for the 150 N m-class clutch: magnetic + thermal circuits, FEA check",
           reference={"r_i_mm": "35.7", "r_c_mm": "19.5", "turns": "268", "current_A": "2.0",
                      "max_torque_Nm": "153.7 (measured)", "yoke_thickness_mm": "10.5 (rounded to 11)",
                      "B_fluid_T": "<= 1.2 (constraint)", "fluid_temp_C": "<= 130 (constraint)",
                      "slip_power_W": "neglected (no slip heat)", "fluid_temp_with_slip_C": "not considered"})
-def run(config: str | Path | None, out: Path) -> dict:
+def run(config: str | Path | None, out: Path, pareto: bool = True) -> dict:
     from mract.design import report, spec
 
     s = spec.load(config or "mra-150-spec")
-    metrics = report.run_design(s, Path(out), pareto=True, check_fea=True, config_name="mra-150-design")
+    metrics = report.run_design(s, Path(out), pareto=pareto, check_fea=True, config_name="mra-150-design")
     return write_metrics(Path(out), metrics)

@@ -23,7 +23,7 @@ from mract.report import tables
 
 MAX_POINTS = 1500  # per trace: longer series are thinned to this many evenly spaced samples
 MAX_TRACES = 6  # per figure; more columns spread over more figures
-MAX_FIGURES_PER_FILE = 4
+MAX_FIGURES_PER_FILE = 2
 MAX_GROUPS = 12  # a text column with at most this many values splits the traces into groups
 X_NAMES = ("t_s", "time_s", "time", "t", "freq_hz", "frequency_hz", "f_hz", "freq_Hz", "amplitude_Nm")
 
@@ -121,8 +121,18 @@ def parquet_figures(path: Path, title_prefix: str = "") -> list[dict]:
     ys = [c for c in numeric if c != x and frame[c].nunique() > 1]
     if not ys:
         return []
-    group = text[0] if text else None
-    groups = [(None, frame)] if group is None else [(g, frame[frame[group] == g]) for g in frame[group].unique()]
+    keys = text[:1]
+    if x is not None:  # a sweep repeated over a few levels (e.g. amplitudes): one line per level
+        parts = [frame] if not keys else [frame[frame[keys[0]] == g] for g in frame[keys[0]].unique()]
+        if not all(p[x].is_monotonic_increasing for p in parts):
+            level = next((c for c in ys if frame[c].nunique() <= 6
+                          and all(q[x].is_monotonic_increasing for _, q in frame.groupby(keys + [c], sort=False))), None)
+            if level is not None:
+                keys.append(level)
+                ys.remove(level)
+    groups = [(None, frame)] if not keys else [
+        (", ".join(f"{k}={v}" for k, v in zip(keys, g if isinstance(g, tuple) else (g,))), part)
+        for g, part in frame.groupby(keys if len(keys) > 1 else keys[0], sort=False)]
     figs = []
     chunks = [ys[i:i + MAX_TRACES] for i in range(0, len(ys), MAX_TRACES)][:MAX_FIGURES_PER_FILE]
     for j, cols in enumerate(chunks):
@@ -132,7 +142,7 @@ def parquet_figures(path: Path, title_prefix: str = "") -> list[dict]:
             xs = _numbers(part[x].to_numpy()[idx]) if x is not None else idx.tolist()
             sorted_x = x is None or bool(part[x].is_monotonic_increasing)
             for c in cols:
-                name = c if g is None else f"{c} ({group}={g})"
+                name = c if g is None else f"{c} ({g})"
                 data.append({"type": "scatter", "mode": "lines" if sorted_x else "markers", "name": name,
                              "x": xs, "y": _numbers(part[c].to_numpy()[idx]),
                              "marker": {"size": 4}, "line": {"width": 1.2}})
