@@ -25,8 +25,8 @@ def test_html_is_self_contained_and_has_every_part(synthetic_report):
 
 def test_figures_come_from_the_parquet_data(synthetic_report):
     figs = report_html.parquet_figures(synthetic_report.parent / "bode" / "bode.parquet")
-    assert len(figs) == 1
-    traces = figs[0]["data"]
+    assert [f["layout"]["yaxis"]["title"]["text"] for f in figs] == ["gain [dB]", "phase [deg]"]  # one per unit
+    traces = [t for f in figs for t in f["data"]]
     assert {t["name"] for t in traces} == {f"{c} (controller={g})" for c in ("gain_db", "phase_deg")
                                            for g in ("model-reference-ff", "mract")}
     assert figs[0]["layout"]["xaxis"]["type"] == "log" and traces[0]["x"] == [0.5, 2.0, 10.0]  # quick kwargs

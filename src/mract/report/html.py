@@ -21,7 +21,7 @@ import numpy as np
 
 from mract.report import tables
 
-MAX_POINTS = 1500  # per trace: longer series are thinned to this many evenly spaced samples
+MAX_POINTS = 1000  # per trace: longer series are thinned to this many evenly spaced samples
 MAX_TRACES = 6  # per figure; more columns spread over more figures
 MAX_FIGURES_PER_FILE = 2
 MAX_GROUPS = 12  # a text column with at most this many values splits the traces into groups
@@ -105,6 +105,23 @@ def _numbers(arr) -> list:
     return out
 
 
+# one figure per quantity, in this order of interest: a column's unit is the end of its name (SI, docs)
+FAMILIES = (("torque [N m]", ("_Nm",)), ("speed [rad/s]", ("_rad_s",)), ("speed [deg/s]", ("_deg_s",)),
+            ("gain [dB]", ("_db", "_dB")), ("phase [deg]", ("phase_deg",)), ("current [A]", ("_A",)),
+            ("field [T]", ("_T",)), ("voltage [V]", ("_V",)), ("force [N]", ("_N",)), ("energy [J]", ("_J",)),
+            ("angle [rad]", ("_rad",)), ("temperature [C]", ("_C",)), ("power [W]", ("_W",)))
+
+
+def _families(columns: list[str]) -> list[tuple[str, list[str]]]:
+    """Columns grouped by unit, in FAMILIES order; columns of no known unit last, as "value"."""
+    out: dict[str, list[str]] = {}
+    for c in columns:
+        label = next((lab for lab, ends in FAMILIES if c.endswith(ends)), "value")
+        out.setdefault(label, []).append(c)
+    order = [lab for lab, _ in FAMILIES] + ["value"]
+    return sorted(out.items(), key=lambda kv: order.index(kv[0]))
+
+
 def parquet_figures(path: Path, title_prefix: str = "") -> list[dict]:
     """Plotly figure specs (data + layout) for one Parquet file: numeric columns against its time,
     frequency or first monotonic column, split by a short text column (e.g. the controller) if any."""
@@ -134,8 +151,11 @@ def parquet_figures(path: Path, title_prefix: str = "") -> list[dict]:
         (", ".join(f"{k}={v}" for k, v in zip(keys, g if isinstance(g, tuple) else (g,))), part)
         for g, part in frame.groupby(keys if len(keys) > 1 else keys[0], sort=False)]
     figs = []
-    chunks = [ys[i:i + MAX_TRACES] for i in range(0, len(ys), MAX_TRACES)][:MAX_FIGURES_PER_FILE]
-    for j, cols in enumerate(chunks):
+    families = _families(ys)
+    shown = families[:MAX_FIGURES_PER_FILE]
+    left = sum(len(c) for _, c in families) - sum(min(len(c), MAX_TRACES) for _, c in shown)
+    for j, (label, cols) in enumerate(shown):
+        cols = cols[:MAX_TRACES]
         data = []
         for g, part in groups:
             idx = _thin(len(part))
@@ -146,15 +166,14 @@ def parquet_figures(path: Path, title_prefix: str = "") -> list[dict]:
                 data.append({"type": "scatter", "mode": "lines" if sorted_x else "markers", "name": name,
                              "x": xs, "y": _numbers(part[c].to_numpy()[idx]),
                              "marker": {"size": 4}, "line": {"width": 1.2}})
-        part_note = f" ({j + 1}/{len(chunks)})" if len(chunks) > 1 else ""
-        layout = {"title": {"text": f"{title_prefix}{path.name}{part_note}", "font": {"size": 14}},
-                  "xaxis": {"title": {"text": x or "row"}}, "height": 380, "margin": {"l": 60, "r": 20, "t": 40, "b": 50},
+        note = f" - {left} more columns in the file" if left and j == len(shown) - 1 else ""
+        layout = {"title": {"text": f"{title_prefix}{path.name}: {label}{note}", "font": {"size": 14}},
+                  "xaxis": {"title": {"text": x or "row"}}, "yaxis": {"title": {"text": label}},
+                  "height": 360, "margin": {"l": 60, "r": 20, "t": 40, "b": 50},
                   "legend": {"font": {"size": 10}}, "hovermode": "closest"}
-        if x is not None and x.startswith("freq"):
+        if x is not None and x.lower().startswith("freq"):
             layout["xaxis"]["type"] = "log"
         figs.append({"data": data, "layout": layout, "source": path.name, "columns": cols})
-    if len(ys) > MAX_TRACES * MAX_FIGURES_PER_FILE:
-        figs[-1]["layout"]["title"]["text"] += f" - {len(ys) - MAX_TRACES * MAX_FIGURES_PER_FILE} more columns in the file"
     return figs
 
 

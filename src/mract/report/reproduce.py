@@ -89,7 +89,7 @@ def render_report(out: Path, names: list[str], metrics: dict, timings: dict, mod
     by_paper: dict[str, list[str]] = {}
     for name in names:
         by_paper.setdefault(REGISTRY[name].paper, []).append(name)
-    for paper in sorted(by_paper):
+    for paper in sorted(by_paper, key=lambda p: (p in ("-", "mract"), p)):  # the papers first
         lines += [f"## {PAPERS.get(paper, paper)}", ""]
         for name in by_paper[paper]:
             exp, m = REGISTRY[name], metrics[name]
