@@ -91,7 +91,8 @@ def amplitude_key(a: float) -> str:
 
 
 @register("bode", default_config="mra-150", paper="B",
-          quick_kwargs={"freqs": (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 8.0, 10.0, 20.0, 40.0), "amplitudes": (2.0, 10.0), "controllers": ("model-reference-ff", "mract")},
+          quick_kwargs={"freqs": (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 8.0, 10.0, 20.0, 40.0, 60.0, 80.0),
+                        "amplitudes": (2.0, 10.0), "controllers": ("model-reference-ff", "mract")},
           summary="Fig. 8: measured frequency response and -3 dB bandwidth of every controller, 0.5-10 N m",
           reference={"bandwidth_hz": "3.2 (model-reference-ff; 20 rad/s)"},
           smoke_kwargs={"freqs": (0.5, 5.0, 40.0), "amplitudes": (2.0,), "controllers": ("mract",)})

@@ -32,7 +32,8 @@ TOLERANCE = 0.05  # the issue's target: RTL RMSE within 5 % of the float control
 
 
 @register("fpga-tracking", default_config="dasa-hall", paper="A",
-          quick_kwargs={"duration_s": 1.0, "references": {"sine-1hz": REFERENCES["sine-1hz"]}, "with_c": False},
+          quick_kwargs={"duration_s": 1.0, "references": {"sine-1hz": REFERENCES["sine-1hz"]},
+                        "with_c": False},
           summary="Fig. 7 references with the Verilog core (cocotb + Icarus) in the loop, beside float and C",
           reference={"rtl_over_float_rmse": "FPGA controller as accurate as the float one (target within 5 %)"},
           config_kind="actuator",
