@@ -7,7 +7,6 @@ controller column, a frequency axis, a time series, nested metrics, and one fail
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -74,9 +73,11 @@ def build_report(out: Path, full: bool = False) -> Path:
 
 
 @pytest.fixture(scope="session")
+def report_builder():
+    return build_report
+
+
+@pytest.fixture(scope="session")
 def synthetic_report(tmp_path_factory) -> Path:
     return build_report(tmp_path_factory.mktemp("report"))
 
-
-def metrics_of(report: Path) -> dict:
-    return json.loads((report.parent / "metrics.json").read_text())

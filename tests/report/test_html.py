@@ -48,8 +48,6 @@ def test_markdown_is_clean(synthetic_report):
     assert "quick mode" in md and "## Beyond the papers" in md
 
 
-def test_full_mode_is_named(tmp_path):
-    from conftest import build_report
-
-    text = build_report(tmp_path, full=True).read_text()
+def test_full_mode_is_named(tmp_path, report_builder):
+    text = report_builder(tmp_path, full=True).read_text()
     assert "Made in full mode" in text and "full mode</span>" in text and "quick mode</span>" not in text
