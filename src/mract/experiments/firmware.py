@@ -238,7 +238,8 @@ def _float_diff(res, res_f) -> dict:
 # config_kind "none": the experiment is about the firmware, not an actuator; its closed-loop part runs
 # on `dasa-hall` (or the config given), and it is far from a 5 s smoke run (builds, fuzzing, QEMU)
 @register("firmware", default_config="dasa-hall", paper="A", config_kind="none",
-          quick_kwargs={"fuzz_s": 1.0, "max_vector_steps": 100, "duration_s": 1.0},
+          quick_kwargs={"fuzz_s": 1.0, "max_vector_steps": 100, "duration_s": 1.0,
+                        "references": {k: REFERENCES[k] for k in ("square", "sine-1hz")}},
           summary="STM32F407 firmware: size, fuzzed protocol, golden vectors and closed loop in QEMU",
           reference={"flash_bytes": "target <= 32 KiB", "ram_bytes": "target <= 8 KiB"})
 def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_s: float = 15.0,
