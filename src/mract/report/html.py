@@ -190,7 +190,7 @@ body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;col
 header{background:#1f3b57;color:#fff;padding:18px 28px}header h1{margin:0 0 6px 0;font-size:24px}
 header p{margin:2px 0;opacity:.9}header a{color:#cfe3ff}header code{color:#fff}main{padding:10px 28px 40px 28px;max-width:1200px}
 nav{background:#fff;border-bottom:1px solid #ddd;padding:8px 28px;font-size:13px;line-height:1.9}
-nav a{margin-right:12px;color:#1f3b57}section{background:#fff;border:1px solid #e2e2e2;border-radius:6px;
+nav a{margin-right:12px;color:#1f3b57;white-space:nowrap;display:inline-block}section{background:#fff;border:1px solid #e2e2e2;border-radius:6px;
 padding:6px 18px 14px 18px;margin:16px 0}h2{border-bottom:1px solid #eee;padding-bottom:4px}
 table{border-collapse:collapse;margin:8px 0;font-size:13px}th,td{border:1px solid #ddd;padding:3px 8px;
 text-align:left;vertical-align:top}th{background:#f3f5f7}table.sub{margin:0;font-size:12px}table.sub th{background:#fafbfc;
