@@ -124,6 +124,7 @@ def run_variant(model: ArmModel, region, variant: str, motor_rpm: float, joint_s
 
 
 @register("cobot-collision", default_config="cobot-5dof", paper="C", config_kind="arm",
+          quick_kwargs={"regions": ["hand"], "validation_poses": 20},
           smoke_kwargs={"regions": ["hand"], "validation_poses": 20},
           summary="ISO/TS 15066 collisions of the 5-DOF arm: MR at the safe speed and at full speed against geared "
                   "arms at full speed, at MR's speed and power-and-force limited; the contact bound against simulation",

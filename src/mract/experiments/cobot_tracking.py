@@ -167,6 +167,7 @@ def _path_errors(res, log):
 
 
 @register("cobot-tracking", default_config="cobot-5dof", paper="C", config_kind="arm",
+          quick_kwargs={"duration_s": 1.6, "brake_start_s": 0.9, "governor_contacts": 10},
           smoke_kwargs={"duration_s": 1.6, "brake_start_s": 0.9, "governor_contacts": 6},
           summary="5-DOF joint-space tracking with gravity compensation; a brake on joint 3 slows the shared motor",
           reference={})

@@ -103,6 +103,7 @@ def decimated(res, every: int):
 
 
 @register("cobot-velocity-bound", default_config="cobot-5dof", paper="C", config_kind="arm",
+          quick_kwargs={"runs": 40, "fault_runs_per_case": 3},
           smoke_kwargs={"runs": 6, "fault_runs_per_case": 3},
           summary="n-DOF Prop. 1 and the whole-arm energy bound on 1,000 seeded random runs of the 5-DOF arm",
           reference={"bound_violations": "0 (proof)", "energy_bound_violations": "0 (proof)",

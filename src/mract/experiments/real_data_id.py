@@ -56,10 +56,11 @@ def _arx(fit_run, val_run):
 
 
 @register("real-data-id", default_config="antagonistic-joint", paper="-", config_kind="none",
+          quick_kwargs={"series": ("A",)},
           smoke_kwargs={"series": ("A",)},
           summary="MR device models on measured MR damper data (Labcontrol, MIT): held-out NRMSE per family "
                   "vs a static degree-5 polynomial",
-          reference={"best_nrmse": "~0.18 (issue 12: literature models fitted with scipy)"})
+          reference={"best_nrmse": "~0.18 (literature models fitted by least squares)"})
 def run(config_ref: str | Path | None, out: Path, series: tuple = tuple(SERIES)) -> dict:
     for s in series:
         if s not in SERIES:
