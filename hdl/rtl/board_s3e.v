@@ -163,6 +163,9 @@ module board_s3e #(
     wire        param_valid;
     reg  [5:0]  waddr;
     reg  [31:0] wdata;
+    // the core neither runs an update nor fills its histories, and the sequencer starts none now
+    // (COMMIT's init needs no such wait: the core defers an init to the end of its update)
+    wire        core_idle = !core_busy && seq_state != S_CORE;
 
     // replies: ACK per PARAM / COMMIT / COMMAND (status: 0 ok, 1 chain, 2 index, 3 state,
     // 4 command, 16 + k validation error k), STATS for PING and COMMAND 6 and once after reset
@@ -235,7 +238,7 @@ module board_s3e #(
                         j <= 4'd0; h_state <= H_WRITE;
                     end else j <= j + 1'b1;
                 end
-                H_WRITE: begin
+                H_WRITE: if (chk || core_idle) begin   // a write waits for the core's update (or fill)
                     if (chk) begin
                         if (word[15:0] > 16'd37) bad_idx <= 1'b1;
                     end else begin
@@ -328,7 +331,7 @@ module board_s3e #(
 
     assign LED = {engaged, n_tick[8], rx_err, n_ok[2:0], |n_crc, |(n_mal | n_trunc | n_rep)};
 
-    wire unused = &{1'b0, ch1, adc_busy, dac_busy, core_busy, t_s, n_ok[31:3]};
+    wire unused = &{1'b0, ch1, adc_busy, dac_busy, t_s, n_ok[31:3]};
 endmodule
 
 `default_nettype wire

@@ -288,6 +288,15 @@ module fx_core #(
     reg        above, below;              // flags of the last two compares
     reg        tk;                        // I' is taken (conditional integration)
     reg        pend;                      // a start with init or during FILL, run after it
+    reg        ipend;                     // an init during an update, run at its end
+    // init acts only outside an update: one that comes during an update waits for its `done`
+    // (the update finishes on the old state, then FILL), so no update is ever cut short
+    wire       in_upd = br != BR_IDLE && br != BR_FILL;
+`ifdef MRACT_MUTANT_INIT_ABORTS
+    wire       ini = init;                // mutant: init cuts an update short (its done is lost)
+`else
+    wire       ini = (init || ipend) && !in_upd;
+`endif
 
     wire [1:0] nb1 = arx_nb[1:0] - 2'd1;  // nb - 1 (nb 1..4)
     wire [1:0] na1 = arx_na[1:0] - 2'd1;
@@ -296,7 +305,6 @@ module fx_core #(
     always @* begin
         pc_n = ctl[F_NX +: 5];
         k_n  = 2'd0;
-        // (if, not ?:, so that a simulation with a block not yet written takes a branch)
         case (br)
             BR_IDLE: if (start | pend) pc_n = U; else pc_n = IDLE;
             BR_FILL: if (fc == 4'd11) pc_n = IDLE; else pc_n = FILL;
@@ -307,7 +315,7 @@ module fx_core #(
                      else pc_n = ARXO;
             default: ;
         endcase
-        if (init) pc_n = FILL;
+        if (ini) pc_n = FILL;
         if (rst) pc_n = IDLE;
     end
     always @(posedge clk) ctl <= rom[pc_n];
@@ -316,10 +324,10 @@ module fx_core #(
     reg  [17:0] cmem [0:63];
     reg  [17:0] cq;
     reg  [5:0]  caddr;
-    wire [3:0]  fc_n = init ? 4'd0 : fc + 4'd1;
+    wire [3:0]  fc_n = ini ? 4'd0 : fc + 4'd1;
     always @* begin
         caddr = ctl[F_CN +: 6];
-        if (init || br == BR_FILL) caddr = fc_n[3] ? 6'd27 : 6'd28;     // y_init, u_init
+        if (ini || br == BR_FILL) caddr = fc_n[3] ? 6'd27 : 6'd28;     // y_init, u_init
         else if (br == BR_B)       caddr = k != nb1 ? 6'd22 + {4'd0, k_n} : 6'd18;   // b_k+1, a_0
         else if (br == BR_A)       caddr = 6'd18 + {4'd0, k_n};
         else if (ctl[F_CAB])       caddr = {5'b10010, above};           // the bound of ICMD / CL3
@@ -445,7 +453,7 @@ module fx_core #(
 
     // the inputs, as `start` samples them (also one that waits for init's FILL)
     always @(posedge clk) begin
-        if (start && (init || br == BR_IDLE || br == BR_FILL)) begin
+        if (start && (ini || br == BR_IDLE || br == BR_FILL)) begin
             xs18 <= x;
             xneg <= x < 0;
             r    <= r_sat;
@@ -453,7 +461,7 @@ module fx_core #(
     end
 
     // u = min(., 65536): the low bits' clear is their flip-flops' synchronous reset
-    wire        u_ld = ctl[F_LU] && !(rst || init);
+    wire        u_ld = ctl[F_LU] && !(rst || ini);
     always @(posedge clk) begin
         if (u_ld) u[16] <= u_big | y[16];
         if (u_ld && u_big) u[15:0] <= 16'd0;
@@ -464,7 +472,8 @@ module fx_core #(
         k    <= k_n;
         fc   <= fc_n;
         done <= 1'b0;
-        if (rst || init) begin
+        ipend <= !rst && (ipend || init) && in_upd;
+        if (rst || ini) begin
             pu      <= 3'd0;
             py      <= 2'd0;
             started <= 1'b0;

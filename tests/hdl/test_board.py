@@ -22,3 +22,27 @@ def test_ucf_places_every_board_port_once():
     names = [n for n, _ in locs]
     assert sorted(names) == sorted(want)
     assert len({p for _, p in locs}) == len(locs)     # no pin used twice
+
+
+def _hang_probe(n, defines=None, out=None):
+    import os
+
+    env = {"MRACT_HANG_N": os.environ.get("MRACT_HANG_N", str(n))}
+    if out:
+        env["MRACT_HANG_OUT"] = str(out)
+    sim.run("board_s3e", sim.MODULES["board_s3e"], "board_s3e.tb_board_hang",
+            parameters={"TICK_DIV": 700, "TICK_W": 10, "CLKS_PER_BIT": 4}, env=env, defines=defines)
+
+
+def test_board_commit_at_every_phase_of_an_update_never_hangs():
+    """COMMIT at each clk of an update, then 24 at random phases: ACK, STATS, every update ends and
+    equals the oracle; then SAMPLE -> OUTPUT (1,000 random phases: test_fx_chain, the cheap path)."""
+    _hang_probe(24)
+
+
+def test_hang_probe_fails_when_init_cuts_an_update_short():
+    """Negative control: with the old core (init aborts the update) the probe sees the hang."""
+    import pytest
+
+    with pytest.raises(sim.SimulationError):
+        _hang_probe(0, defines={"MRACT_MUTANT_INIT_ABORTS": 1})

@@ -41,3 +41,18 @@ def test_ctrl_unit_synthesized_formats_bit_exact():
 def test_ctrl_unit_register_bus_and_validation_with_formats_as_registers():
     sim.run("ctrl_unit", sim.MODULES["ctrl_unit"], "ctrl_unit.tb_ctrl_unit", parameters={"FIXED_FORMATS": 0},
             testcase=["golden_vectors_through_the_register_bus", "validation_codes_of_every_vector_block"])
+
+
+def _init_phases(defines=None):
+    sim.run("ctrl_unit", sim.MODULES["ctrl_unit"], "ctrl_unit.tb_ctrl_unit", parameters={"FIXED_FORMATS": 1},
+            testcase="init_at_random_phases", defines=defines)
+
+
+def test_ctrl_unit_init_at_1000_random_phases_never_loses_a_done():
+    _init_phases()
+
+
+def test_init_phase_probe_fails_when_init_cuts_an_update_short():
+    """Negative control: the old core (init aborts the update) loses the done."""
+    with pytest.raises(sim.SimulationError, match="init_at_random_phases"):
+        _init_phases({"MRACT_MUTANT_INIT_ABORTS": 1})

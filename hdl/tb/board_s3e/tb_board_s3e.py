@@ -13,6 +13,7 @@ import struct
 
 import cocotb
 from cocotb.clock import Clock
+from cocotb.simtime import get_sim_time
 from cocotb.triggers import ClockCycles, ReadOnly, RisingEdge, Timer
 
 from bfm.devices import Ltc1407a, Ltc2624, Ltc6912
@@ -69,12 +70,13 @@ class Host:
         return F.parse_stats(f.payload) if reply == F.STATS else f
 
 
-async def core_monitor(dut, log):
+async def core_monitor(dut, log, starts):
     """(hall_code, t_ref, t_s, t_hat, i_cmd) of every control update, read at the core's ports."""
     u = dut.u_ctrl
     while True:
         await RisingEdge(u.start)
         await ReadOnly()
+        starts.append(get_sim_time("ns"))
         ins = (int(u.hall_code.value), u.t_ref.value.to_signed())
         await RisingEdge(u.done)
         await ReadOnly()
@@ -83,13 +85,13 @@ async def core_monitor(dut, log):
                                for v in (u.t_s, u.t_hat, u.i_cmd)))
 
 
-async def commit_monitor(dut, log, commits):
-    """Index of the first update after each COMMIT (the core's init pulse)."""
+async def commit_monitor(dut, inits):
+    """The sim time of each clk where the core took a COMMIT's init (fx_core `ini`: an init that
+    comes during an update waits for its done; tb_board_hang.py sweeps that race)."""
     while True:
-        await RisingEdge(dut.u_ctrl.init)
+        await RisingEdge(dut.u_ctrl.u_core.ini)
         await ReadOnly()
-        assert int(dut.u_ctrl.busy.value) == 0, "COMMIT while an update was in flight"
-        commits.append(len(log))
+        inits.append(get_sim_time("ns"))
 
 
 @cocotb.test()
@@ -106,9 +108,9 @@ async def closed_loop_with_frames(dut):
     dac = Ltc2624(dut.DAC_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.DAC_CLR)
     term = UartTerminal(dut.RS232_DCE_RXD, dut.RS232_DCE_TXD, bit_ns=cpb * CLK_NS)
     host = Host(term, cpb * CLK_NS)
-    log, commits = [], []
-    cocotb.start_soon(core_monitor(dut, log))
-    cocotb.start_soon(commit_monitor(dut, log, commits))
+    log, starts, inits = [], [], []
+    cocotb.start_soon(core_monitor(dut, log, starts))
+    cocotb.start_soon(commit_monitor(dut, inits))
     await ClockCycles(dut.CLK_50MHZ, 8)
     dut.BTN_SOUTH.value = 0
     assert int(dut.SPI_SS_B.value) == 1 and int(dut.SF_CE0.value) == 1 and int(dut.FPGA_INIT_B.value) == 1
@@ -169,7 +171,8 @@ async def closed_loop_with_frames(dut):
     for (_, c0, _), row in zip(adc.samples, log):
         assert row[0] == (c0 + 8192) & 0x3FFF
     # from COMMIT on (init restarts the core's state), every update is the oracle's
-    assert len(commits) == 1
+    assert len(inits) == 1                             # the first update that starts with or after it
+    commits = [next(k for k, t in enumerate(starts) if t >= inits[0])]
     oracle = fx.PaperAFx(p)
     for k in range(commits[0], len(log)):
         want = oracle.step(log[k][0], log[k][1])

@@ -154,3 +154,64 @@ async def arx_sums_at_the_extremes(dut):
         p.kp, p.ki, p.kd, p.ad = m, m, m, m
         assert fx.validate_paper_a(p)[0] == fx.OK
         await run_block(dut, g, p, 30)
+
+
+@cocotb.test()
+async def init_at_random_phases(dut):
+    """The hang probe on the board build's controller (the cheap path of tests/hdl/test_board.py's
+    COMMIT sweep): MRACT_HANG_N (default 1,000) `init` pulses, each at a random clk from 3 before
+    an update's start to 3 after its done. Every update raises `done` within the bound; one whose
+    start comes with or after the init runs on the fresh state, one already running finishes on the
+    old state (the init waits for its done); the next update (the lock-step SAMPLE -> OUTPUT the
+    board would run) equals the fresh oracle's step."""
+    import os
+
+    from cocotb.triggers import with_timeout
+
+    from common import CLK_NS
+
+    g = rng("ctrl_unit_init_phases")
+    dut.we.value = dut.start.value = dut.init.value = 0
+    await start(dut)
+    n = int(os.environ.get("MRACT_HANG_N", "1000"))
+    bound = 12 + 32 + 3                   # a fill, the longest update, margin
+    k = 0
+    while k < n:
+        p = random_block(g)
+        at_fixed_formats(p)
+        await load(dut, p)
+        old = fx.PaperAFx(p)
+        lat = 22 + p.arx_na + p.arx_nb
+        for _ in range(min(100, n - k)):
+            ph = g.randint(-3, lat + 3)
+            code, ref = random_inputs(g, p)
+            new = fx.PaperAFx(p)
+            if ph < 0:                    # init first: the start comes during the fill
+                dut.init.value = 1
+                for _ in range(-ph):
+                    await RisingEdge(dut.clk)
+                    dut.init.value = 0
+            dut.hall_code.value, dut.t_ref.value = min(max(code, 0), 65535), fx.sat(ref, 18)
+            dut.start.value = 1
+            if ph == 0:
+                dut.init.value = 1
+            await RisingEdge(dut.clk)
+            dut.start.value = dut.init.value = 0
+            if ph > 0:                    # init while the update runs (or just after its done)
+                for _ in range(ph - 1):
+                    await RisingEdge(dut.clk)
+                dut.init.value = 1
+                await RisingEdge(dut.clk)
+                dut.init.value = 0
+            if ph <= lat - 1:             # done is still to come
+                await with_timeout(RisingEdge(dut.done), bound * CLK_NS, "ns")
+            await ReadOnly()
+            got = (dut.t_s.value.to_signed(), dut.t_hat.value.to_signed(), dut.i_cmd.value.to_signed())
+            want = (new if ph <= 0 else old).step(code, ref)
+            assert got == want, f"init at phase {ph} of {lat}: RTL {got}, oracle {want}"
+            await RisingEdge(dut.clk)
+            code, ref = random_inputs(g, p)
+            got = await with_timeout(update(dut, code, ref), bound * CLK_NS, "ns")
+            assert got == new.step(code, ref), f"the update after an init at phase {ph}: RTL {got}"
+            old = new
+            k += 1

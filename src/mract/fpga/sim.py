@@ -59,21 +59,34 @@ def rtl(*names: str) -> list[Path]:
     return [RTL / f"{n}.v" for n in names]
 
 
+def build_key(toplevel: str, sources: list[str], parameters: dict, defines: dict) -> str:
+    """The build's cache key: the top level, parameters, defines and the CONTENTS of every source
+    file (a file edited back and forth, copied or touched maps to the build of what it holds)."""
+    h = hashlib.sha1(json.dumps([toplevel, sorted(sources), parameters, defines], sort_keys=True).encode())
+    for path in rtl(*sorted(sources)):
+        h.update(path.name.encode() + b"\0" + hashlib.sha1(path.read_bytes()).digest())
+    return h.hexdigest()[:12]
+
+
 def run(toplevel: str, sources: list[str], test_module: str, *, parameters: dict | None = None,
-        env: dict | None = None, testcase: str | list | None = None, seed: int = 1) -> Path:
+        env: dict | None = None, testcase: str | list | None = None, seed: int = 1,
+        defines: dict | None = None) -> Path:
     """Compile `sources` (module names) with `toplevel` on top, run cocotb module `test_module`
-    (importable from `hdl/tb/`), return the results XML; SimulationError if a test failed."""
+    (importable from `hdl/tb/`), return the results XML; SimulationError if a test failed.
+    `defines`: Verilog macros (the mutants of the negative controls, e.g. MRACT_MUTANT_INIT_ABORTS)."""
     from cocotb_tools.check_results import get_results
     from cocotb_tools.runner import get_runner
 
     parameters = dict(parameters or {})
-    key = hashlib.sha1(json.dumps([toplevel, sorted(sources), parameters], sort_keys=True).encode()).hexdigest()[:10]
+    defines = dict(defines or {})
+    key = build_key(toplevel, sources, parameters, defines)
     build_dir = BUILD / f"{toplevel}-{key}"
     for p in (str(TB), str(ROOT / "src")):
         if p not in sys.path:
             sys.path.insert(0, p)
     runner = get_runner("icarus")
-    runner.build(sources=rtl(*sources), hdl_toplevel=toplevel, parameters=parameters, build_dir=build_dir,
+    runner.build(sources=rtl(*sources), hdl_toplevel=toplevel, parameters=parameters, defines=defines,
+                 build_dir=build_dir,
                  timescale=TIMESCALE, build_args=["-Wall", "-Wno-timescale"], log_file=build_dir / "build.log")
     cases = "+".join([testcase] if isinstance(testcase, str) else testcase) if testcase else "all"
     test_dir = build_dir / f"run-{test_module.rsplit('.', 1)[-1]}-{cases}"
