@@ -46,8 +46,21 @@ module board_s3e #(
     output wire [7:0] LED
 );
     wire clk = CLK_50MHZ;
-    reg  [1:0] rst_sync;
+    // power-on reset: a shift register that configuration loads with ones (its INIT; the only
+    // initialised flip-flops) holds rst for POR_CLKS clks after the clock starts, no button press
+    // needed; BTN_SOUTH, synchronized, resets as well. Every other register gets its value from rst.
+    localparam integer POR_CLKS = 16;
+`ifdef MRACT_MUTANT_NO_POR
+    reg  [1:0] rst_sync;                                 // mutant: the button is the only reset
     always @(posedge clk) rst_sync <= {rst_sync[0], BTN_SOUTH};
+`else
+    reg  [POR_CLKS-1:0] por = {POR_CLKS{1'b1}};
+    reg  [1:0] rst_sync = 2'b11;
+    always @(posedge clk) begin
+        por      <= {por[POR_CLKS-2:0], 1'b0};
+        rst_sync <= {rst_sync[0], BTN_SOUTH | por[POR_CLKS-1]};
+    end
+`endif
     wire rst = rst_sync[1];
 
     assign SPI_SS_B    = 1'b1;                 // serial flash deselected

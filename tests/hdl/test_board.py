@@ -46,3 +46,23 @@ def test_hang_probe_fails_when_init_cuts_an_update_short():
 
     with pytest.raises(sim.SimulationError):
         _hang_probe(0, defines={"MRACT_MUTANT_INIT_ABORTS": 1})
+
+
+def _boot(seed, defines=None):
+    sim.run("board_s3e", sim.MODULES["board_s3e"], "board_s3e.tb_board_boot",
+            parameters={"TICK_DIV": 700, "TICK_W": 10, "CLKS_PER_BIT": 4}, env={"MRACT_BOOT_SEED": str(seed)},
+            defines=defines)
+
+
+def test_board_boots_from_random_flip_flops_without_a_button_press():
+    """Power-on reset: random register and memory contents, BTN_SOUTH low: STATS, SAMPLE -> OUTPUT."""
+    for seed in (1, 2):
+        _boot(seed)
+
+
+def test_board_without_power_on_reset_does_not_boot_from_random_flip_flops():
+    """Negative control: the button as the only reset (the old board): no clean boot STATS."""
+    import pytest
+
+    with pytest.raises(sim.SimulationError, match="AssertionError"):
+        _boot(1, {"MRACT_MUTANT_NO_POR": 1})

@@ -1,0 +1,133 @@
+"""board_s3e starting from random flip-flop values, with no button press.
+
+The equivalent of Verilator's `--x-initial unique --x-assign unique` under Icarus: at time 0,
+before the first clock edge, every register and every memory word of every module in the design
+(found from the RTL's `reg` declarations, by module, walked through the instance hierarchy) gets a
+random value of its width; only the registers the RTL initialises (`reg ... = value`, the
+power-on-reset shift register, and the microprogram ROM's `initial` contents, which configuration
+loads) keep theirs. BTN_SOUTH stays low throughout. The board must then boot by itself: send its
+STATS announcement, take a block, COMMIT it, engage, and answer SAMPLE -> OUTPUT equal to the
+integer oracle. MRACT_BOOT_SEED picks the random values. The negative control builds the board
+with MRACT_MUTANT_NO_POR (reset from the button only): it then never boots.
+"""
+
+import os
+import random
+import re
+
+import cocotb
+from cocotb.clock import Clock
+from cocotb.handle import ArrayObject, HierarchyObject, LogicObject, _LogicArrayObjectBase
+from cocotb.triggers import Timer
+
+from board_s3e.tb_board_s3e import Host, block_words  # (its test is not collected here)
+from bfm.devices import Ltc1407a, Ltc2624, Ltc6912
+from bfm.uart import UartTerminal
+from common import CLK_NS
+from fxparams import golden_cases
+from mract.control import fixed_point as fx
+from mract.device import frames as F
+from mract.fpga import sim
+
+ROM = {"fx_core": {"rom"}}        # contents from `initial` (the bitstream's block RAM INIT)
+
+
+def module_regs():
+    """{module: {reg name: initialised?}} from hdl/rtl/*.v (function bodies left out)."""
+    out = {}
+    for path in sim.RTL.glob("*.v"):
+        src = re.sub(r"//[^\n]*", "", path.read_text())
+        src = re.sub(r"\bfunction\b.*?\bendfunction\b", "", src, flags=re.S)
+        for mod in re.finditer(r"\bmodule\s+(\w+)(.*?)\bendmodule\b", src, flags=re.S):
+            regs = {}
+            body = mod.group(2)
+            for m in re.finditer(r"\boutput\s+reg\s+(?:signed\s+)?(?:\[[^\]]+\]\s*)?(\w+)", body):
+                regs[m.group(1)] = False
+            for m in re.finditer(r"(?<!output)\s\breg\s+(?:signed\s+)?(?:\[[^\]]+\]\s*)?([^;]+);", body):
+                for item in m.group(1).split(","):
+                    name = re.match(r"\s*(\w+)", item).group(1)
+                    regs[name] = regs.get(name, True) and "=" in item   # (every declaration of it)
+            out[mod.group(1)] = regs
+    return out
+
+
+def randomize(dut, g):
+    """Deposit random values into every register and memory word; returns how many were set."""
+    regs = module_regs()
+    n = 0
+
+    def fill(h):
+        nonlocal n
+        if isinstance(h, ArrayObject):
+            for e in h:
+                fill(e)
+        elif isinstance(h, LogicObject):
+            h.value = g.getrandbits(1)
+            n += 1
+        elif isinstance(h, _LogicArrayObjectBase):    # vectors, packed or not
+            h.value = g.getrandbits(len(h))
+            n += 1
+
+    seen = set()
+
+    def walk(inst):
+        mod = inst._def_name
+        seen.add(mod)
+        for name, initialised in regs.get(mod, {}).items():
+            if initialised or name in ROM.get(mod, ()):
+                continue
+            n0 = n
+            fill(getattr(inst, name))
+            assert n > n0, f"{mod}.{name} not randomized"
+        for child in inst:
+            if isinstance(child, HierarchyObject) and child._def_name in regs:
+                walk(child)
+
+    walk(dut)
+    cocotb.log.info(f"randomized {n} registers / memory words in {sorted(seen)}")
+    return n
+
+
+@cocotb.test()
+async def boots_from_random_flip_flops_without_a_button(dut):
+    cpb = int(dut.CLKS_PER_BIT.value)
+    g = random.Random(int(os.environ.get("MRACT_BOOT_SEED", "1")))
+    dut.BTN_SOUTH.value = 0
+    dut.AMP_DOUT.value = 0
+    dut.RS232_DCE_RXD.value = 1
+    dut.SPI_MISO.value = 0
+    n = randomize(dut, g)
+    assert n > 300, n                 # registers and memory words
+    await Timer(1, "ns")
+    Clock(dut.CLK_50MHZ, CLK_NS, "ns", impl="gpi").start()
+    volts = [1.65, 1.65]
+    amp = Ltc6912(dut.AMP_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.AMP_SHDN)
+    Ltc1407a(dut.AD_CONV, dut.SPI_SCK, dut.SPI_MISO, amp, lambda: tuple(volts))
+    Ltc2624(dut.DAC_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.DAC_CLR)
+    term = UartTerminal(dut.RS232_DCE_RXD, dut.RS232_DCE_TXD, bit_ns=cpb * CLK_NS)
+    host = Host(term, cpb * CLK_NS)
+    boot = F.parse_stats((await host.reply(F.STATS)).payload)        # the boot announcement
+    assert boot == {"ok": 0, "crc": 0, "truncated": 0, "malformed": 0, "replayed": 0, "last_accepted": 0,
+                    "chain": None, "state": 0}, boot
+    name, p, _ = next(c for c in golden_cases() if c[0] == "closed-loop-square")
+    p.adc_bits, p.code0 = 14, 8192 - 700
+    words = block_words(p)
+    for k in range(0, len(words), 10):
+        items = [(i, w) for i, w in enumerate(words) if k <= i < k + 10]
+        assert await host.send(F.PARAM, F.param_payload(0, items)) == 0
+    assert await host.send(F.COMMIT, bytes([0])) == 0
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 0
+    first = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(1, [8192, 0]), reply=F.OUTPUT)).payload)
+    assert first.tick == 1 and first.state == 1
+    await Timer(2 * int(dut.TICK_DIV.value) * CLK_NS, "ns")          # an ADC tick under way ends
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_DISENGAGE)) == 0
+    assert await host.send(F.COMMIT, bytes([0])) == 0
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 0
+    oracle = fx.PaperAFx(p)
+    for k in range(10):
+        code, ref = g.randint(0, (1 << 14) - 1), g.randint(-(1 << 17), (1 << 17) - 1)
+        out = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(10 + k, [code, ref]),
+                                              reply=F.OUTPUT)).payload)
+        assert out.outputs == oracle.row(code, ref), (k, out.outputs, oracle.row(code, ref))
+    st = await host.send(F.PING, reply=F.STATS)
+    assert st["state"] == 1 and st["chain"] == 0, st
