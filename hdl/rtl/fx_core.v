@@ -384,7 +384,18 @@ module fx_core #(
              | ({18{mbh[MB_DHI]}} & {{2{d[31]}}, d[31:16]}) | ({18{mbh[MB_DY]}} & dy) | ({18{mbh[MB_E]}} & e)
              | {3'd0, mbh[MB_LIM], 14'd0};               // i_lim 2^14
     end
+`ifdef FORMAL_WIDTHS
+    // the widths check abstracts the multiplier (the solver would otherwise bit-blast it in
+    // every clk): any product with |p| <= |A| 2^17, which every real one meets (|B| <= 2^17);
+    // exact for the limits' constant B = 2^14
+    (* anyseq *) wire signed [35:0] f_prod;
+    wire        [17:0] f_ma = ma[17] ? -ma : ma;
+    wire        [35:0] f_pm = f_prod[35] ? -f_prod : f_prod;
+    always @* assume(f_pm <= {f_ma, 17'd0} && !(f_prod[35] && f_prod[34:0] == 35'd0));
+    wire signed [35:0]  prod   = mbh[MB_LIM] ? {{4{ma[17]}}, ma, 14'd0} : f_prod;
+`else
     wire signed [35:0]  prod   = ma * mb;
+`endif
     wire signed [WS-1:0] prod_s = {{(WS-35){prod[35]}}, prod[34:0]};
     wire                clamped = above | below;
     wire                xacc = ctl[F_XACC] || (ctl[F_XICM] && !clamped);
@@ -480,7 +491,7 @@ module fx_core #(
             integ   <= 32'sd0;
             integ_n <= 32'sd0;
             d       <= 32'sd0;
-            pend    <= !rst && start;
+            pend    <= !rst && (start || pend);   // a pended start survives another init
             if (rst) begin
                 t_s   <= 18'sd0;
                 t_hat <= 18'sd0;
@@ -512,6 +523,110 @@ module fx_core #(
             if (ctl[F_LEND]) begin integ <= y32; done <= 1'b1; end
         end
     end
+
+`ifdef FORMAL
+    // ---- properties, proved by bounded model checking (yosys-smtbmc; src/mract/fpga/formal.py)
+    reg f_init = 1'b1;                    // the first clk: reset
+    always @(posedge clk) f_init <= 1'b0;
+    always @* if (f_init) assume(rst);
+    always @* begin                       // a block the checks accept (fx_check, validate_paper_a)
+        assume(arx_nb >= 3'd1 && arx_nb <= 3'd4 && arx_na <= 3'd4 && arx_nk <= 2'd2);
+    end
+    reg [2:0] f_na, f_nb;                 // the orders do not change under the core
+    reg [1:0] f_nk;
+    always @(posedge clk) begin f_na <= arx_na; f_nb <= arx_nb; f_nk <= arx_nk; end
+    always @* if (!f_init) assume(arx_na == f_na && arx_nb == f_nb && arx_nk == f_nk);
+    reg  [4:0] f_pc;                      // the operation whose control word ctl holds
+    always @(posedge clk) f_pc <= pc_n;
+`ifdef FORMAL_WIDTHS
+    // widths: no value goes past its declared width. In every clk that loads a result, the adder's
+    // W + 1 bits hold the exact sum (no wrap), u <= 65536 fits its 17 bits, i_cmd takes y whole
+    // (it fits s18). Environment: the coefficients are words fx_check accepts (|c| <= 2^17 - 1;
+    // the current limits, words 36 and 37, any s18).
+    wire signed [W+3:0] f_sum = $signed({{3{add[W-1]}}, add, negc && r_on}) + $signed({{3{t_op[W]}}, t_op})
+                              + $signed({{(W+3){1'b0}}, cy});
+    reg  [5:0] f_ca;
+    reg        f_uld;
+    always @(posedge clk) begin f_ca <= caddr; f_uld <= u_ld; end
+    always @* if (!f_init && f_ca != 6'd36 && f_ca != 6'd37) assume(cq != 18'h20000);
+    wire f_ld = ctl[F_LACC] | ctl[F_LIN] | ctl[F_LD] | ctl[F_LU] | ctl[F_LARX] | ctl[F_LTS] | ctl[F_LICM]
+              | ctl[F_LEND] | ctl[F_SWE] | ctl[F_LAB] | ctl[F_LBL];
+    // k-induction (yosys-smtbmc -i) needs what the program keeps in acc before each operation
+    // that reads it, as invariants: the ARX sum of j terms (|b u|, |a y| <= M = (2^17 - 1) 2^17),
+    // then the D, I' and u partial sums; and that ctl is the ROM word of the operation f_pc
+    localparam [W-1:0] F_M = 38'd17179738112;                          // (2^17 - 1) 2^17
+    wire [W-1:0] f_acc = acc[W-1] ? -acc : acc;
+    wire [W-1:0] f_j = {{(W-3){1'b0}}, f_pc == OA ? arx_nb + {1'b0, k} : {1'b0, k}};
+    reg  [W-1:0] f_bound;
+    always @* begin
+        f_bound = {W{1'b1}};             // acc not read next: no bound
+        case (f_pc)
+            OB, OA:         if (f_j != 0) f_bound = f_j * F_M;        // (OB's first term: acc unread)
+            ARXO:           f_bound = ({{(W-3){1'b0}}, arx_na} + {{(W-3){1'b0}}, arx_nb}) * F_M;
+            DHI:            f_bound = 38'd1 << 18;
+            DR:             f_bound = (38'd1 << 34) + (38'd1 << 18);
+            DKD:            f_bound = 38'd1 << 34;
+            IS, UD:         f_bound = 38'd1 << 35;
+            C1, C2, ICMD:   f_bound = 38'd1 << 36;
+            default: ;
+        endcase
+    end
+    always @* if (!f_init && !rst) begin
+        assert(f_pc <= CL3 && ctl == rom[f_pc]);
+        if (f_pc == OB) assert({1'b0, k} < arx_nb); else if (f_pc == OA) assert({1'b0, k} < arx_na);
+        if (f_bound[W-1] == 1'b0) assert(f_acc <= f_bound && acc != {1'b1, {(W-1){1'b0}}});
+        if (f_ld) assert(f_sum == $signed({{3{y2[W]}}, y2}));
+        if (f_uld) assert(u <= 17'd65536);      // as loaded by U
+        if (ctl[F_LICM]) assert(y[W-1:17] == {(W-17){y[17]}});
+    end
+`endif
+`ifdef FORMAL_DONE
+    // start -> done within the bound: a start, at any clk, is followed by a done (its own, or that
+    // of the update it came during) within a fill, one clk and the longest update: 13 + 30 clks.
+    // FORMAL_INIT: the same with an init (at most one) while it waits, 13 clks more: init never
+    // loses a done. Proved for every reachable state by k-induction (yosys-smtbmc -i) on a ranking
+    // function: f_left, the clks the current control state needs to raise done, plus the clks
+    // already waited, never exceeds the bound; the other asserts are the invariants it needs.
+    localparam integer F_B2 = 13 + 30;
+    reg        f_wait;
+    reg  [6:0] f_cnt;
+    reg        f_inits;
+    always @(posedge clk) begin
+        if (rst) begin f_wait <= 1'b0; f_cnt <= 7'd0; f_inits <= 1'b0; end
+        else if (start && (done || !f_wait)) begin f_wait <= 1'b1; f_cnt <= 7'd0; f_inits <= init; end
+        else if (done) begin f_wait <= 1'b0; f_inits <= 1'b0; end
+        else if (f_wait) begin f_cnt <= f_cnt + 7'd1; f_inits <= f_inits | init; end
+    end
+    wire [6:0] f_a = {4'd0, arx_na}, f_b = {4'd0, arx_nb}, f_k = {5'd0, k};
+    wire [6:0] f_lat = 7'd22 + f_a + f_b;
+    reg  [6:0] f_left;
+    always @* begin
+        if (done)                   f_left = 7'd0;
+        else if (f_pc == FILL)      f_left = 7'd11 - {3'd0, fc} + 7'd2 + f_lat;
+        else if (f_pc == IDLE)      f_left = 7'd1 + f_lat;
+        else if (f_pc == OB)        f_left = f_b - f_k + f_a + 7'd15;
+        else if (f_pc == OA)        f_left = f_a - f_k + 7'd15;
+        else if (f_pc <= TS)        f_left = {2'd0, TS - f_pc} + 7'd1 + f_b + f_a + 7'd15;
+        else                        f_left = {2'd0, CL3 - f_pc} + 7'd1;
+    end
+`ifdef FORMAL_INIT
+    always @* if (f_wait && f_inits) assume(!init);
+`else
+    always @* if (f_wait || start) assume(!init);
+    always @* if (!f_init && !rst) assert(!f_inits);
+`endif
+    always @* if (!f_init && !rst) begin
+        assert(f_pc <= CL3 && ctl == rom[f_pc]);
+        if (f_pc == FILL) assert(fc <= 4'd11);
+        if (f_pc == OB) assert(f_k < f_b);
+        else if (f_pc == OA) assert(f_k < f_a);
+        else if (f_pc != IDLE) assert(k == 2'd0);   // (a reset in a loop leaves k for one clk)
+        if (done) assert(f_pc == IDLE);
+        if (f_wait && !done && (f_pc == IDLE || f_pc == FILL)) assert(pend);
+        if (f_wait) assert(f_cnt + f_left <= F_B2 + (f_inits ? 7'd13 : 7'd0));
+    end
+`endif
+`endif
 
     wire unused = &{1'b0, arx_nb[2], wdata[31:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f, ctl[CW-1:F_LDLO+1], y_rshr, y2[0], t[WS]};
 endmodule

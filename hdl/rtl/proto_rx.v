@@ -134,6 +134,14 @@ module proto_rx (
             end
         end
     end
+`ifdef FORMAL
+    // the receiver returns to idle (no body bytes, no escape pending, not dropping) with the next
+    // FLAG byte, from ANY state: checked by yosys-smtbmc with every register free at the start
+    // (no reset), i.e. one byte bounds the return from any state, reachable or not
+    reg f_flag = 1'b0;
+    always @(posedge clk) f_flag <= !rst && rx_valid && rx_data == FLAG;
+    always @* if (f_flag) assert(n == 7'd0 && !esc && !drop);
+`endif
 endmodule
 
 `default_nettype wire
