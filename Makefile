@@ -57,3 +57,4 @@ clean:
 # FPGA synthesis report (yosys for the XC3S500E, nextpnr-ice40 timing proxy): hdl/syn/report.json
 syn: $(STAMP)
 	$(PY) -m mract.fpga.synth
+	$(PY) -m mract.fpga.verify

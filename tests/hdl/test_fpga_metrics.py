@@ -17,14 +17,27 @@ def test_checked_in_report_matches_the_rtl():
     assert set(d["luts_by_size"]) <= {"LUT1", "LUT2", "LUT3", "LUT4"}
     # issue 10's targets; the core's coefficients sit in one block RAM, its microprogram in two
     assert rep["latency_cycles_worst"] <= 32 and rep["mult18x18"] <= 4
-    assert rep["luts"] <= 0.10 * synth.XC3S500E["luts"] and all(rep["meets"].values())
+    assert rep["luts"] <= 1100 and all(rep["meets"].values())      # issue 19's targets
     assert rep["bram"] == 3
+    b = rep["designs"]["board_s3e (whole board top)"]
+    assert (rep["luts_board"], rep["ffs_board"], rep["bram_board"]) == (b["luts"], b["ffs"], b["bram"])
+    assert all(v <= 40.0 for v in rep["board_percent"].values())
     assert rep["fmax_mhz_ice40"] > 0
+
+
+def test_checked_in_verification_is_current():
+    from mract.fpga import formal, verify
+
+    ver = json.loads(verify.VERIFY.read_text())
+    assert ver["sources_sha1"] == verify.sources_sha1(), "RTL / testbench / checks changed: run `make syn`"
+    assert ver["hangs"] == 0 and ver["hang_probe_commits"] >= 1000
+    assert sorted(ver["formal_properties_proved"]) == sorted(formal.CHECKS)
 
 
 def test_fpga_experiment_writes_the_metrics(tmp_path):
     m = registry.get("fpga").run(None, tmp_path)
     assert all(k in m for k in KEYS)
+    assert m["hangs"] == 0 and "core_init_keeps_done" in m["formal_properties_proved"]
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["latency_cycles"] == m["latency_cycles"]
     assert (tmp_path / "fpga_resources.png").is_file() and (tmp_path / "fpga_resources.csv").is_file()

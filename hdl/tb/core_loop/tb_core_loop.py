@@ -24,24 +24,42 @@ from cocotb.task import bridge, resume
 from cocotb.triggers import ReadOnly, RisingEdge
 
 from common import start
-from fxparams import apply, write_words
+from fxparams import apply, words, write_words
 from mract.control import fixed_point as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd")
 
 
 class RtlChain:
-    """fx_core behind the oracle's interface (`step(hall_code, t_ref)`, `reset()`), checked per tick."""
+    """The RTL behind the oracle's interface (`step(hall_code, t_ref)`, `reset()`), checked per tick:
+    `fx_core` (formats as inputs, FIXED = 0) or the synthesized `ctrl_unit` (FIXED_FORMATS = 1:
+    the board build, its block written word by word through fx_regs, whose `status` must be 0)."""
 
     def __init__(self, dut, params: fx.PaperAParams):
         self.dut, self.params = dut, params
         self.oracle = fx.PaperAFx(params)
         self.ticks = 0
         self.mismatches: list[str] = []
+        self.unit = hasattr(dut, "status_valid")
+
+    async def _load_unit(self):
+        d = self.dut
+        for k, w in enumerate(words(self.params)):
+            d.we.value, d.addr.value, d.wdata.value = 1, k, w & 0xFFFFFFFF
+            await RisingEdge(d.clk)
+        d.we.value = 0
+        for _ in range(200):
+            await RisingEdge(d.clk)
+            if int(d.status_valid.value):
+                break
+        assert d.status.value.to_signed() == 0, f"ctrl_unit rejects the block: {d.status.value.to_signed()}"
 
     async def _init(self):
-        apply(self.dut, self.params)
-        await write_words(self.dut, self.params)
+        if self.unit:
+            await self._load_unit()
+        else:
+            apply(self.dut, self.params)
+            await write_words(self.dut, self.params)
         self.dut.init.value = 1
         await RisingEdge(self.dut.clk)
         self.dut.init.value = 0
@@ -51,7 +69,10 @@ class RtlChain:
 
     async def _update(self, code, ref):
         d = self.dut
-        d.hall_code.value, d.t_ref.value = code, ref
+        if self.unit:                   # a 16-bit code and an s18 reference at the unit's ports
+            d.hall_code.value, d.t_ref.value = min(max(code, 0), 65535), fx.sat(ref, 18)
+        else:
+            d.hall_code.value, d.t_ref.value = code, ref
         d.start.value = 1
         await RisingEdge(d.clk)
         d.start.value = 0
@@ -93,7 +114,7 @@ def run_job(dut, job: dict) -> dict:
         ctrl.reset()
         res = simulate(act, job["duration_s"], controller=ctrl)
         m = tracking_metrics(act, res, ref, job["skip_s"])
-        np.savez(out_dir / f"rtl_{key}.npz", t=res.t_tick, ref=ref(res.t_tick), torque=res.meas[:, 3],
+        np.savez(out_dir / f"rtl{job.get('tag', '')}_{key}.npz", t=res.t_tick, ref=ref(res.t_tick), torque=res.meas[:, 3],
                  i_cmd=res.i_cmd[:, 0])
         results[key] = {**m, "ticks": ctrl.fx.ticks, "mismatches": ctrl.fx.mismatches}
     return results
@@ -104,9 +125,11 @@ async def closed_loop(dut):
     job = json.loads(Path(os.environ["MRACT_FPGA_JOB"]).read_text())
     dut.start.value = dut.init.value = 0
     dut.hall_code.value = dut.t_ref.value = 0
+    if hasattr(dut, "status_valid"):
+        dut.we.value = 0
     await start(dut)
     results = await bridge(run_job)(dut, job)
-    Path(job["out"], "rtl_results.json").write_text(json.dumps(results, indent=2))
+    Path(job["out"], f"rtl_results{job.get('tag', '')}.json").write_text(json.dumps(results, indent=2))
     for key, r in results.items():
         assert not r["mismatches"], f"{key}: RTL and oracle differ:\n" + "\n".join(r["mismatches"])
         assert r["ticks"] > 0

@@ -5,7 +5,9 @@ Spartan-3E Starter Kit's XC3S500E (LUT1..LUT4 summed, flip-flops, MULT18X18, blo
 core's cocotb-measured latency per control update at 50 MHz, and the Fmax nextpnr-ice40 reaches on
 an iCE40HX8K as an open timing proxy (no open place-and-route exists for the Spartan-3E). The
 checked-in report is used when it was made from the current RTL (`sources_sha1`); otherwise the
-synthesis is rerun here (minutes).
+synthesis is rerun here (minutes). The hang probe and the formal checks (`hang_probe_commits`,
+`hangs`, `formal_properties_proved`) come from `hdl/syn/verify.json` (`mract.fpga.verify`, also
+run by `make syn`), rerun here the same way when stale.
 """
 
 from __future__ import annotations
@@ -35,14 +37,21 @@ def current_report() -> dict:
                                        "<= 10 % of 9,312 LUTs, <= 4 of 20 MULT18X18)"},
           config_kind="none")
 def run(config_ref: str | Path | None, out: Path) -> dict:
+    from mract.fpga import verify
+
     rep = current_report()
+    ver = verify.current()
     cap = rep["xc3s500e_capacity"]
     metrics = {k: rep[k] for k in KEYS}
+    metrics.update({k: rep[k] for k in ("luts_board", "ffs_board", "bram_board", "board_percent")})
+    metrics.update({k: ver[k] for k in ("hang_probe_commits", "hangs", "hang_probe", "formal_properties_proved",
+                                        "formal_properties_failed")})
     metrics.update(latency_cycles_worst=rep["latency_cycles_worst"], latency_us_at_50MHz=rep["latency_cycles"] / 50.0,
                    luts_percent=rep["luts_percent"], targets=rep["targets"], meets=rep["meets"],
                    capacity=cap, device=rep["device"], ice40_device=rep["ice40"]["device"],
                    designs={k: {f: v[f] for f in ("luts", "ffs", "mult18x18", "bram")} for k, v in rep["designs"].items()})
     (out / "report.json").write_text(json.dumps(rep, indent=2, sort_keys=True) + "\n")
+    (out / "verify.json").write_text(json.dumps(ver, indent=2, sort_keys=True) + "\n")
     _save(rep, out / "fpga_resources.csv")
     _plot(rep, out / "fpga_resources.png")
     return write_metrics(out, metrics)
@@ -64,7 +73,7 @@ def _plot(rep, path):
     for k, name in enumerate(names):
         vals = [100.0 * rep["designs"][name][f] / cap[f] for f in kinds]
         ax.bar([x + 0.25 * k for x in range(len(kinds))], vals, width=0.25, label=name)
-    ax.axhline(10.0, color="k", lw=0.8, ls="--", label="LUT target 10 %")
+    ax.axhline(40.0, color="k", lw=0.8, ls="--", label="board target 40 %")
     ax.set_xticks([x + 0.25 for x in range(len(kinds))], kinds)
     ax.set_ylabel("% of XC3S500E")
     ax.legend(loc="upper right")

@@ -4,7 +4,10 @@ The `hall-tracking` references (square, 1 Hz and 5 Hz sines, 2-5 Hz multi-sine) 
 `dasa-hall` bench at 500 Hz, tracked three ways: the float `hall-pid` (paper A configuration 1),
 its fixed-point chain in C (`c-fixed`, software in the loop) and the same chain as RTL: the
 `fx_core` Verilog simulated by Icarus under cocotb, closed on the virtual plant tick by tick
-(`hdl/tb/core_loop/`, see `docs/fpga.md`). All three start from the same identified bench models
+(`hdl/tb/core_loop/`, see `docs/fpga.md`), in two builds: the synthesized
+`ctrl_unit` with FIXED_FORMATS = 1 (the board's controller, its block written word by word:
+`rtl`, `fixed1`) and `fx_core` with the formats as inputs (FIXED = 0: `rtl_fixed0`, `fixed0`).
+`rtl_over_float_rmse` is keyed by build, then by reference. All three start from the same identified bench models
 (`sysid.bench.identify_bench`: sensor records only) and are scored as `hall-tracking` scores them
 (`control.torque.tracking_metrics`: RMSE against the torque sensor after `skip_s`). The RTL's
 outputs are also compared with the Python integer oracle on every tick (`rtl_oracle_mismatches`).
@@ -29,6 +32,9 @@ from mract.sysid.signals import parse_reference
 
 DURATION_S = 4.0
 TOLERANCE = 0.05  # the target: RTL RMSE within 5 % of the float controller's
+# the two builds in the loop: the synthesized controller (the board's) and the core with formats as inputs
+BUILDS = {"fixed1": ("ctrl_unit", {"FIXED_FORMATS": 1}), "fixed0": ("fx_core", {"FIXED": 0})}
+RTL_LABEL = {"fixed1": "rtl", "fixed0": "rtl-fixed0"}
 
 
 @register("fpga-tracking", default_config="dasa-hall", paper="A",
@@ -56,34 +62,43 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
             traces[(key, c)] = (res.t_tick, ref(res.t_tick), res.meas[:, 3].copy(), res.i_cmd[:, 0].copy())
 
     (out / "bench_models.pkl").write_bytes(pickle.dumps(models))
-    job = {"config": config_name, "models": str(out / "bench_models.pkl"), "references": refs,
-           "duration_s": duration_s, "skip_s": SKIP_S, "out": str(out)}
-    (out / "rtl_job.json").write_text(json.dumps(job, indent=2))
-    sim.run("fx_core", sim.MODULES["fx_core"], "core_loop.tb_core_loop", env={"MRACT_FPGA_JOB": str(out / "rtl_job.json")})
-    rtl = json.loads((out / "rtl_results.json").read_text())
-    for key in refs:
-        z = np.load(out / f"rtl_{key}.npz")
-        traces[(key, "rtl")] = (z["t"], z["ref"], z["torque"], z["i_cmd"])
-    for name in ("rtl_results.json", "bench_models.pkl", "rtl_job.json"):    # the job's scratch files
+    rtl = {}
+    for build, (top, params) in BUILDS.items():
+        job = {"config": config_name, "models": str(out / "bench_models.pkl"), "references": refs,
+               "duration_s": duration_s, "skip_s": SKIP_S, "out": str(out), "tag": f"_{build}"}
+        (out / "rtl_job.json").write_text(json.dumps(job, indent=2))
+        sim.run(top, sim.MODULES[top], "core_loop.tb_core_loop", parameters=params,
+                env={"MRACT_FPGA_JOB": str(out / "rtl_job.json")})
+        rtl[build] = json.loads((out / f"rtl_results_{build}.json").read_text())
+        for key in refs:
+            z = np.load(out / f"rtl_{build}_{key}.npz")
+            traces[(key, RTL_LABEL[build])] = (z["t"], z["ref"], z["torque"], z["i_cmd"])
+            (out / f"rtl_{build}_{key}.npz").unlink()
+        (out / f"rtl_results_{build}.json").unlink()
+    for name in ("bench_models.pkl", "rtl_job.json"):    # the job's scratch files
         (out / name).unlink()
-    for key in refs:
-        (out / f"rtl_{key}.npz").unlink()
 
-    rmse = {k: {"rtl": rtl[k]["rmse_Nm"], "float": floats["hall-pid"][k]["rmse_Nm"]} for k in refs}
+    # "rtl" is the synthesized build (ctrl_unit, FIXED_FORMATS = 1), "rtl_fixed0" the core with the
+    # formats as inputs
+    rmse = {k: {"rtl": rtl["fixed1"][k]["rmse_Nm"], "rtl_fixed0": rtl["fixed0"][k]["rmse_Nm"],
+                "float": floats["hall-pid"][k]["rmse_Nm"]} for k in refs}
     if with_c:
         for k in refs:
             rmse[k]["c"] = floats["c-fixed"][k]["rmse_Nm"]
-    ratio = {k: rmse[k]["rtl"] / rmse[k]["float"] for k in refs}
+    ratio = {b: {k: rtl[b][k]["rmse_Nm"] / rmse[k]["float"] for k in refs} for b in BUILDS}
     metrics = {
         "references": refs,
         "rmse_Nm": rmse,
         "rtl_over_float_rmse": ratio,
-        "rtl_within_5pct_of_float": bool(all(abs(r - 1.0) <= TOLERANCE for r in ratio.values())),
-        "rtl_oracle_mismatches": sum(len(rtl[k]["mismatches"]) for k in refs),
-        "rtl_ticks": sum(rtl[k]["ticks"] for k in refs),
-        "rmse_true_Nm": {k: {"rtl": rtl[k]["rmse_true_Nm"], "float": floats["hall-pid"][k]["rmse_true_Nm"]}
-                         for k in refs},
-        "max_current_A": {"rtl": max(rtl[k]["max_current_A"] for k in refs),
+        "rtl_within_5pct_of_float": bool(all(abs(r - 1.0) <= TOLERANCE for b in ratio for r in ratio[b].values())),
+        "rtl_oracle_mismatches": sum(len(rtl[b][k]["mismatches"]) for b in BUILDS for k in refs),
+        "rtl_oracle_mismatches_by_build": {b: sum(len(rtl[b][k]["mismatches"]) for k in refs) for b in BUILDS},
+        "rtl_ticks": sum(rtl[b][k]["ticks"] for b in BUILDS for k in refs),
+        "rtl_builds": {b: f"{top} {params}" for b, (top, params) in BUILDS.items()},
+        "rmse_true_Nm": {k: {"rtl": rtl["fixed1"][k]["rmse_true_Nm"], "rtl_fixed0": rtl["fixed0"][k]["rmse_true_Nm"],
+                             "float": floats["hall-pid"][k]["rmse_true_Nm"]} for k in refs},
+        "max_current_A": {"rtl": max(rtl["fixed1"][k]["max_current_A"] for k in refs),
+                          "rtl_fixed0": max(rtl["fixed0"][k]["max_current_A"] for k in refs),
                           "float": max(floats["hall-pid"][k]["max_current_A"] for k in refs)},
         "duration_s": duration_s, "skip_s": SKIP_S, "control_rate_Hz": 1.0 / models.dt,
         "simulator": "Icarus Verilog 11 + cocotb 2.1",
@@ -93,7 +108,7 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
     return write_metrics(out, metrics)
 
 
-LABELS = {"hall-pid": "float", "c-fixed": "c", "rtl": "rtl"}
+LABELS = {"hall-pid": "float", "c-fixed": "c", "rtl": "rtl", "rtl-fixed0": "rtl_fixed0"}
 
 
 def _save(traces, path):
@@ -110,12 +125,12 @@ def _plot(traces, refs, rmse, path):
         t, r, _, _ = traces[(key, "rtl")]
         w = t <= min(t[-1], 2.5)
         ax.plot(t[w], r[w], "k", lw=1.0, label="desired")
-        for c in ("hall-pid", "c-fixed", "rtl"):
+        for c in ("hall-pid", "c-fixed", "rtl", "rtl-fixed0"):
             if (key, c) not in traces:
                 continue
             tc, _, y, _ = traces[(key, c)]
             wc = tc <= min(tc[-1], 2.5)
-            ls = "--" if c == "rtl" else "-"
+            ls = "--" if c.startswith("rtl") else "-"
             ax.plot(tc[wc], y[wc], ls, lw=0.8, label=f"{LABELS[c]} (RMSE {rmse[key][LABELS[c]]:.3f})")
         ax.set_title(key)
         ax.set_ylabel("torque [N m]")

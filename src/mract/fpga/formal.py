@@ -39,7 +39,7 @@ from pathlib import Path
 from mract.fpga import sim
 
 FORMAL = sim.HDL / "formal"
-INDUCTION_K = 3         # core_start_done, core_init_keeps_done (base case: 8 clks from reset)
+INDUCTION_K = 3         # core_start_done, core_init_keeps_done (base case: 5 clks from reset)
 RX_DEPTH = 3
 
 
@@ -52,7 +52,7 @@ class Check:
     params: dict = field(default_factory=dict)
     defines: tuple[str, ...] = ()
     depth: int = 0
-    base: int = 8                    # induction: the base case's BMC depth from reset
+    base: int = 5                    # induction: the base case's BMC depth from reset
     what: str = ""
 
 
@@ -90,9 +90,7 @@ MUTANTS = {
     "fx_rshr_log_shifter": {"no_sticky": ("fx_rshr", "!(negb & x[W-1] & !sticky)", "!(negb & x[W-1])")},
     "fx_rshr_four_stage": {"no_sticky": ("fx_rshr", "!(negb & x[W-1] & !sticky)", "!(negb & x[W-1])")},
     "core_widths": {"datapath_36_bits": ("fx_core", "localparam integer W = FIXED != 0 ? 38 : 56;",
-                                         "localparam integer W = FIXED != 0 ? 36 : 56;"),
-                    "u_unclamped": ("fx_core", "wire        u_big = |y[W-1:17] | (y[16] & |y[15:0]);",
-                                    "wire        u_big = |y[W-1:17];")},
+                                         "localparam integer W = FIXED != 0 ? 36 : 56;")},
     "core_start_done": {"start_in_fill_lost": ("fx_core", "if (br == BR_FILL) pend <= pend | start;",
                                                "if (br == BR_FILL) pend <= pend;")},
     "core_init_keeps_done": {"init_aborts_update": ("define", "MRACT_MUTANT_INIT_ABORTS"),

@@ -11,7 +11,8 @@
 * yosys `synth_ice40` + nextpnr-ice40 (iCE40HX8K, CT256) place and route of `ctrl_unit` (the
   board build, range checks included): no open place-and-route exists for the Spartan-3E, so the achieved Fmax on the iCE40 (a slower
   4-LUT fabric, multipliers in logic) is reported as a proxy, `fmax_mhz_ice40`;
-* `board_s3e`: the whole board top (SPI drivers, UART, protocol, core) for comparison;
+* `board_s3e`: the whole board top (SPI drivers, UART, protocol, core): `luts_board`, `ffs_board`,
+  `bram_board` and `board_percent` of the XC3S500E (target <= 40 % of each);
 * `latency_cycles`: clk edges per control update, measured by the core's cocotb test on the
   dasa-hall block's orders (na = nb = 2) and the worst case (na = nb = 4, from the formula the test
   asserts on every vector).
@@ -35,7 +36,8 @@ SYN = HDL / "syn"
 REPORT = SYN / "report.json"
 XC3S500E = {"luts": 9312, "ffs": 9312, "mult18x18": 20, "bram": 20}
 TOP = "ctrl_unit"
-TARGETS = {"latency_cycles": 32, "luts": 0.10 * XC3S500E["luts"], "mult18x18": 4}
+# issue 19: ctrl_unit <= 1,100 LUTs, the whole board <= 40 % of the XC3S500E (LUTs, FFs, block RAM)
+TARGETS = {"latency_cycles": 32, "luts": 1100, "mult18x18": 4, "board_percent": 40.0}
 
 
 SYNTHESIZED = ("ctrl_unit", "board_s3e")
@@ -160,9 +162,16 @@ def synthesize(report: Path = REPORT) -> dict:
         "fmax_mhz_ice40": round(ice["fmax_mhz"], 2),
         "xc3s500e_capacity": XC3S500E,
         "luts_percent": round(100.0 * unit["luts"] / XC3S500E["luts"], 2),
-        "targets": {"latency_cycles_max": 32, "luts_max": TARGETS["luts"], "mult18x18_max": 4},
+        # the whole board top (SPI drivers, UART, protocol with replies and SAMPLE, power-on reset, core)
+        "luts_board": board["luts"], "ffs_board": board["ffs"], "bram_board": board["bram"],
+        "mult18x18_board": board["mult18x18"],
+        "board_percent": {k: round(100.0 * board[k] / XC3S500E[k], 2) for k in ("luts", "ffs", "bram", "mult18x18")},
+        "targets": {"latency_cycles_max": 32, "luts_max": TARGETS["luts"], "mult18x18_max": 4,
+                    "board_percent_max": TARGETS["board_percent"]},
         "meets": {"latency_cycles": worst <= 32, "luts": unit["luts"] <= TARGETS["luts"],
-                  "mult18x18": unit["mult18x18"] <= 4},
+                  "mult18x18": unit["mult18x18"] <= 4,
+                  "board_percent": all(100.0 * board[k] / XC3S500E[k] <= TARGETS["board_percent"]
+                                       for k in ("luts", "ffs", "bram", "mult18x18"))},
         "designs": {TOP: unit, TOP + " FIXED_FORMATS=0": runtime, "fx_core (formats as inputs)": core,
                     "board_s3e (whole board top)": board},
         "ice40": ice,
@@ -175,7 +184,8 @@ def synthesize(report: Path = REPORT) -> dict:
 
 def main() -> int:
     out = synthesize()
-    keys = ("latency_cycles", "luts", "ffs", "mult18x18", "bram", "fmax_mhz_ice40")
+    keys = ("latency_cycles", "luts", "ffs", "mult18x18", "bram", "fmax_mhz_ice40", "luts_board", "ffs_board",
+            "bram_board", "board_percent")
     print(json.dumps({k: out[k] for k in keys}))
     return 0
 
