@@ -157,11 +157,11 @@ async def commit_at_every_phase(dut):
     phases += [g.randint(-tick_clks // 2, tick_clks // 2) if k % 4 == 0 else g.randint(-2, latency + 2)
                for k in range(n_rand)]
     hit = set()
-    out = os.environ.get("MRACT_HANG_OUT")
+    out_path = os.environ.get("MRACT_HANG_OUT")
 
     def record(n, hangs):
-        if out:
-            with open(out, "w") as fh:
+        if out_path:
+            with open(out_path, "w") as fh:
                 json.dump({"hang_probe_commits": n, "hangs": hangs, "phases_swept": len(hit)}, fh)
 
     for k, ph in enumerate(phases):
