@@ -50,8 +50,8 @@ def test_hang_probe_fails_when_init_cuts_an_update_short():
 
 def _boot(seed, defines=None):
     sim.run("board_s3e", sim.MODULES["board_s3e"], "board_s3e.tb_board_boot",
-            parameters={"TICK_DIV": 700, "TICK_W": 10, "CLKS_PER_BIT": 4}, env={"MRACT_BOOT_SEED": str(seed)},
-            defines=defines)
+            parameters={"TICK_DIV": 700, "TICK_W": 10, "CLKS_PER_BIT": 4},
+            env={"MRACT_BOOT_SEED": str(seed), "MRACT_DEFINES": ",".join(defines or {})}, defines=defines)
 
 
 def test_board_boots_from_random_flip_flops_without_a_button_press():

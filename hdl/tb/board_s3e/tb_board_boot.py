@@ -8,7 +8,8 @@ power-on-reset shift register, and the microprogram ROM's `initial` contents, wh
 loads) keep theirs. BTN_SOUTH stays low throughout. The board must then boot by itself: send its
 STATS announcement, take a block, COMMIT it, engage, and answer SAMPLE -> OUTPUT equal to the
 integer oracle. MRACT_BOOT_SEED picks the random values. The negative control builds the board
-with MRACT_MUTANT_NO_POR (reset from the button only): it then never boots.
+with MRACT_MUTANT_NO_POR (reset from the button only): it then never boots. (MRACT_DEFINES names
+the build's defines, so that the registers are read from the RTL as compiled.)
 """
 
 import os
@@ -32,11 +33,31 @@ from mract.fpga import sim
 ROM = {"fx_core": {"rom"}}        # contents from `initial` (the bitstream's block RAM INIT)
 
 
-def module_regs():
-    """{module: {reg name: initialised?}} from hdl/rtl/*.v (function bodies left out)."""
+def preprocess(text, defines):
+    """The text the simulator compiles: `ifdef / `else / `endif resolved for `defines` (the
+    formal-only registers under `ifdef FORMAL are not in the simulation)."""
+    keep, stack = [], []
+    for line in text.splitlines():
+        m = re.match(r"\s*`(ifdef|ifndef|else|endif)\b\s*(\w*)", line)
+        if m:
+            kind, name = m.groups()
+            if kind in ("ifdef", "ifndef"):
+                stack.append((name in defines) == (kind == "ifdef"))
+            elif kind == "else":
+                stack[-1] = not stack[-1]
+            else:
+                stack.pop()
+            continue
+        if all(stack):
+            keep.append(line)
+    return "\n".join(keep)
+
+
+def module_regs(defines=()):
+    """{module: {reg name: initialised?}} from hdl/rtl/*.v as compiled (function bodies left out)."""
     out = {}
     for path in sim.RTL.glob("*.v"):
-        src = re.sub(r"//[^\n]*", "", path.read_text())
+        src = re.sub(r"//[^\n]*", "", preprocess(path.read_text(), set(defines)))
         src = re.sub(r"\bfunction\b.*?\bendfunction\b", "", src, flags=re.S)
         for mod in re.finditer(r"\bmodule\s+(\w+)(.*?)\bendmodule\b", src, flags=re.S):
             regs = {}
@@ -53,7 +74,7 @@ def module_regs():
 
 def randomize(dut, g):
     """Deposit random values into every register and memory word; returns how many were set."""
-    regs = module_regs()
+    regs = module_regs([d for d in os.environ.get("MRACT_DEFINES", "").split(",") if d])
     n = 0
 
     def fill(h):

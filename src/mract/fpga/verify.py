@@ -11,7 +11,8 @@
 * `formal_properties_proved`: the names of the checks of `mract.fpga.formal` that passed, with
   `formal_properties_failed` for the others.
 
-`sources_sha1` hashes everything the figures depend on (RTL, formal tops, testbenches, checks), so
+`sources_sha1` hashes everything the figures depend on (RTL, formal tops, the probes' testbenches and
+what they import, the checks), so
 a stale file is recognized and the experiment reruns it (minutes).
 """
 
@@ -33,7 +34,9 @@ BOARD_PARAMS = {"TICK_DIV": 700, "TICK_W": 10, "CLKS_PER_BIT": 4}
 
 def sources_sha1() -> str:
     h = hashlib.sha1()
-    files = sorted(sim.RTL.glob("*.v")) + sorted(formal.FORMAL.glob("*.v")) + sorted(sim.TB.rglob("*.py"))
+    tb = [sim.TB / f for f in ("board_s3e/tb_board_hang.py", "board_s3e/tb_board_s3e.py", "ctrl_unit/tb_ctrl_unit.py",
+                               "common.py", "fxparams.py")]
+    files = sorted(sim.RTL.glob("*.v")) + sorted(formal.FORMAL.glob("*.v")) + tb + sorted((sim.TB / "bfm").glob("*.py"))
     files += [Path(formal.__file__), Path(__file__)]
     for p in files:
         h.update(p.name.encode())
