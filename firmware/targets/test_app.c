@@ -23,9 +23,33 @@ void hal_uart_write(const uint8_t *p, size_t n)
 }
 uint32_t hal_counter(void) { return 0; }
 void hal_idle(void) {}
-void hal_irq_disable(void) {}
-void hal_irq_enable(void) {}
 int hal_halt(void) { return 0; }
+
+/* ---- the tick as an interrupt (built with APP_RACE_HOOK): app_race_hook, at the place between a
+ * command's state check and its write, raises it; masked (hal_irq_disable), it stays pending until
+ * hal_irq_enable, as the NVIC holds TIM2's; unmasked, it runs there and then ---- */
+static int irq_masked, tick_pending, race_armed, race_fired;
+static hal_sensors_t race_sensors;
+static void race_tick(void)
+{
+    race_fired++;
+    app_timer_tick(&race_sensors);
+}
+void hal_irq_disable(void) { irq_masked++; }
+void hal_irq_enable(void)
+{
+    if (irq_masked && --irq_masked == 0 && tick_pending) {
+        tick_pending = 0;
+        race_tick();
+    }
+}
+void app_race_hook(void)
+{
+    if (!race_armed) return;
+    race_armed = 0;
+    if (irq_masked) tick_pending = 1;
+    else race_tick();
+}
 
 /* ---- test chain: inputs (hall, ref); a block of 2 words {gain, limit}; limit <= 0 is rejected
  * (error 2); out = {gain (ref - hall), steps}, commands (out0, -out0) ---- */
@@ -136,6 +160,89 @@ static int sample(hal_sensors_t s, int32_t ref, int32_t *i0)
     return reply.payload[4];
 }
 
+/* A command with the tick firing between its check and its write, the tick's reading an over-speed:
+ * the fault must stay latched (the demagnetization, then FAULT), whichever the command. Prints
+ * "RACE FAIL" lines (the racy build, APP_NO_CRITICAL, must print them: the negative control). */
+static int race_passed, race_total;
+#define RACE_CHECK(cond)                                                                              \
+    do {                                                                                              \
+        race_total++;                                                                                 \
+        if (cond) race_passed++;                                                                      \
+        else printf("RACE FAIL line %d: %s\n", __LINE__, #cond);                                     \
+    } while (0)
+
+static int latch_survives(int (*cmd)(void))
+{
+    int32_t i0;
+    race_sensors = sensors(100, 0, -101); /* over-speed (limit 100) */
+    race_fired = 0;
+    cmd();
+    int fired = race_fired == 1 && !tick_pending && irq_masked == 0;
+    for (int n = 0; n < 100 && app_clutch()->state != CL_FAULT; n++) sample(sensors(100, 0, 0), 110, &i0);
+    int ok = fired && app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_OVERSPEED;
+    /* back to disengaged for the next path */
+    command(MP_CMD_CLEAR_FAULT, 0);
+    for (int n = 0; n < 100 && app_clutch()->state != CL_DISENGAGED; n++) {
+        sample(sensors(100, 0, 0), 110, &i0);
+        command(MP_CMD_CLEAR_FAULT, 0);
+    }
+    return ok;
+}
+static int cmd_engage(void) { return command(MP_CMD_ENGAGE, 0); }
+static int cmd_disengage(void)
+{
+    int32_t i0;
+    command(MP_CMD_ENGAGE, 0);
+    sample(sensors(100, 0, 0), 110, &i0); /* a small peak: disengage writes DISENGAGED directly */
+    race_armed = 1;
+    return command(MP_CMD_DISENGAGE, 0);
+}
+static int cmd_disengage_demag(void)
+{
+    int32_t i0;
+    command(MP_CMD_ENGAGE, 0);
+    sample(sensors(100, 0, 0), 150, &i0); /* peak >= trigger: disengage starts a demagnetization */
+    race_armed = 1;
+    return command(MP_CMD_DISENGAGE, 0);
+}
+static int cmd_demag(void) { return command(MP_CMD_DEMAG, 0); }
+static int cmd_clear(void)
+{
+    int32_t i0;
+    hal_sensors_t s = sensors(100, 0, 0);
+    s.isense[0] = 2048 + 1001; /* an over-current latches FAULT from disengaged (demagnetizing first) */
+    race_armed = 0;
+    app_timer_tick(&s);
+    for (int n = 0; n < 100 && app_clutch()->state != CL_FAULT; n++) sample(sensors(100, 0, 0), 110, &i0);
+    race_armed = 1;
+    return command(MP_CMD_CLEAR_FAULT, 0);
+}
+static int cmd_param(void) { return param(CHAIN_PAPER_A, 1, 10); }
+static int cmd_commit(void) { return commit(CHAIN_PAPER_A); }
+
+static void race_tests(void)
+{
+    int (*const paths[])(void) = {cmd_engage, cmd_disengage, cmd_disengage_demag, cmd_demag, cmd_clear,
+                                  cmd_param, cmd_commit};
+    int32_t i0;
+    for (int n = 0; n < 100 && app_clutch()->state == CL_DEMAG; n++) sample(sensors(0, 0, 0), 0, &i0);
+    command(MP_CMD_CLEAR_FAULT, 0);
+    if (app_clutch()->state != CL_DISENGAGED) printf("RACE FAIL: not disengaged before the race tests\n");
+    const char *names[] = {"engage", "disengage", "disengage+demag", "demagnetize", "clear-fault", "param",
+                           "commit"};
+    for (unsigned k = 0; k < sizeof paths / sizeof paths[0]; k++) {
+        /* cmd_* re-arm themselves after their set-up; engage/demag/param/commit are armed here */
+        int self_armed = paths[k] == cmd_disengage || paths[k] == cmd_disengage_demag || paths[k] == cmd_clear;
+        race_armed = !self_armed;
+        int ok = latch_survives(paths[k]);
+        if (!ok) printf("RACE FAIL path %s: the fault latch was lost\n", names[k]);
+        RACE_CHECK(ok);
+        /* the path is left where it began: a chain configured, the clutch disengaged */
+        commit(CHAIN_PAPER_A);
+    }
+    printf("race checks: %d/%d passed\n", race_passed, race_total);
+}
+
 static void set_clutch_params(void)
 {
     /* over-speed 100, collision 500 for 3 ticks, isense zero 2048 +- 1000, demag 1000 * 0.5 per
@@ -235,6 +342,33 @@ int main(void)
         CHECK(app_clutch()->state == CL_DEMAG && app_clutch()->fault == CF_OVERCURRENT);
     }
 
+    /* faults are checked in every state: demagnetizing, an over-speed is latched and the routine ends
+     * in FAULT; disengaged, an over-current trips (demagnetize, then FAULT) and a driver fault goes to
+     * FAULT at once */
+    {
+        for (int n = 0; n < 100 && app_clutch()->state == CL_DEMAG; n++) sample(sensors(0, 0, 0), 0, &i0);
+        CHECK(app_clutch()->state == CL_FAULT && command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK);
+        CHECK(command(MP_CMD_DEMAG, 0) == MP_ST_OK && app_clutch()->state == CL_DEMAG);
+        CHECK(sample(sensors(0, 0, 500), 0, &i0) == CL_DEMAG && reply.payload[5] == CF_OVERSPEED);
+        for (int n = 0; n < 100 && app_clutch()->state == CL_DEMAG; n++) sample(sensors(0, 0, 0), 0, &i0);
+        CHECK(sample(sensors(0, 0, 0), 0, &i0) == CL_FAULT && app_clutch()->fault == CF_OVERSPEED && i0 == 0);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && app_clutch()->state == CL_DISENGAGED);
+        hal_sensors_t s = sensors(0, 0, 0);
+        s.isense[0] = 2048 - 1001;
+        app_timer_tick(&s);
+        CHECK(app_clutch()->state == CL_DEMAG && app_clutch()->fault == CF_OVERCURRENT);
+        for (int n = 0; n < 100 && app_clutch()->state == CL_DEMAG; n++) sample(sensors(0, 0, 0), 0, &i0);
+        CHECK(app_clutch()->state == CL_FAULT && command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK);
+        driver_fault = 1;
+        CHECK(sample(sensors(0, 0, 0), 0, &i0) == CL_FAULT && reply.payload[5] == CF_DRIVER && i0 == 0);
+        driver_fault = 0;
+        CHECK(sample(sensors(0, 0, 0), 0, &i0) == CL_FAULT); /* latched until cleared */
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        s.isense[0] = 2048 + 1001;
+        app_timer_tick(&s);
+        CHECK(app_clutch()->state == CL_DEMAG && app_clutch()->fault == CF_OVERCURRENT);
+    }
+
     /* explicit demagnetization only from disengaged; unknown command refused */
     CHECK(command(MP_CMD_DEMAG, 0) == MP_ST_STATE);
     CHECK(command(42, 0) == MP_ST_COMMAND);
@@ -264,5 +398,7 @@ int main(void)
         uint8_t p[5] = {MP_CMD_STATS};
         CHECK(request(MP_COMMAND, p, 5) && reply.type == MP_STATS && mp_get_u32(reply.payload + 4) == 1);
     }
-    return check_summary("app");
+    race_tests();
+    int rc = check_summary("app");
+    return rc || race_passed != race_total;
 }

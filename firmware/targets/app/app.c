@@ -1,15 +1,38 @@
-/* Protocol dispatch, parameter staging and the control tick (see app.h, docs/protocol.md). */
+/* Protocol dispatch, parameter staging and the control tick (see app.h, docs/protocol.md).
+ *
+ * Two contexts: the main loop (app_poll: every frame, every command) and the control tick (the TIM2
+ * interrupt on the STM32, app_timer_tick; under lock-step the SAMPLE frame, in the main loop too).
+ *   - Everything the tick reads or writes and the main loop touches is volatile (the clutch instance,
+ *     the references, telemetry_every, tick_count, the telemetry hand-over).
+ *   - A command's check and its write (clutch commands, a chain's block) run inside a critical
+ *     section (APP_CRIT_ENTER/EXIT: interrupts off), so the tick can never latch a fault between them
+ *     that the write would overwrite.
+ *   - The main loop alone owns tx_seq and the UART: the tick only leaves its TELEMETRY payload in
+ *     `tele` and raises tele_ready; app_poll sends it. */
 #include "app.h"
 
 #include "chain.h"
 
-static mp_rx_t rx;
-static clutch_t clutch;
-static uint16_t tx_seq;
-static clutch_params_t staged_clutch;
+#ifdef APP_NO_CRITICAL /* the race test's negative control only (make host-test-racy): no masking */
+#define APP_CRIT_ENTER() ((void)0)
+#define APP_CRIT_EXIT() ((void)0)
+#else
+#define APP_CRIT_ENTER() hal_irq_disable()
+#define APP_CRIT_EXIT() hal_irq_enable()
+#endif
+
+static mp_rx_t rx;                        /* main loop only */
+static volatile clutch_t clutch;          /* tick, and commands inside a critical section */
+static uint16_t tx_seq;                   /* main loop only */
+static clutch_params_t staged_clutch;     /* main loop only; copied to clutch.par masked */
 static volatile int32_t reference, aux_reference;
-static uint32_t tick_count;
-static uint32_t telemetry_every; /* 0: no telemetry stream */
+static volatile uint32_t tick_count;
+static volatile uint32_t telemetry_every; /* 0: no telemetry stream */
+/* the tick's TELEMETRY payload: written by the tick while tele_ready is 0, sent by the main loop */
+#define TELE_LEN 22
+static volatile uint8_t tele[TELE_LEN];
+static volatile uint8_t tele_ready;
+static volatile uint32_t tele_dropped; /* telemetry ticks whose payload the main loop had not yet sent */
 
 /* what the last tick did, for OUTPUT and TELEMETRY */
 static struct {
@@ -69,16 +92,32 @@ static void send_output(void)
     send(MP_OUTPUT, p, (uint8_t)(14 + 4 * last.n_out));
 }
 
-static void send_telemetry(void)
+/* tick context: leave this tick's TELEMETRY payload for the main loop */
+static void post_telemetry(void)
 {
-    uint8_t p[22];
+    uint8_t p[TELE_LEN];
+    if (tele_ready) {
+        tele_dropped++;
+        return;
+    }
     put_head(p);
     for (int k = 0; k < 2; k++) {
         mp_put_u16(p + 10 + 2 * k, (uint16_t)last.s.hall[k]);
         mp_put_u16(p + 14 + 2 * k, (uint16_t)last.s.isense[k]);
     }
     mp_put_u32(p + 18, (uint32_t)(last.n_out ? last.out[0] : 0));
-    send(MP_TELEMETRY, p, 22);
+    for (int k = 0; k < TELE_LEN; k++) tele[k] = p[k];
+    tele_ready = 1; /* volatile stores stay in program order: the payload is complete first */
+}
+
+/* main loop: send the payload the tick left, if any */
+static void flush_telemetry(void)
+{
+    uint8_t p[TELE_LEN];
+    if (!tele_ready) return;
+    for (int k = 0; k < TELE_LEN; k++) p[k] = tele[k];
+    tele_ready = 0;
+    send(MP_TELEMETRY, p, TELE_LEN);
 }
 
 void app_init(void)
@@ -90,6 +129,8 @@ void app_init(void)
     tx_seq = 0;
     tick_count = 0;
     telemetry_every = 0;
+    tele_ready = 0;
+    tele_dropped = 0;
     reference = aux_reference = 0;
     /* announce the boot: a host may have sent bytes before the UART was enabled (they are lost) */
     send_stats();
@@ -114,8 +155,9 @@ void app_tick(const hal_sensors_t *s, const int32_t *in)
     for (int k = 0; k < 2; k++)
         last.duty[k] = (has_duty && clutch.state == CL_ENGAGED) ? duty[k] : clutch_duty(&clutch, i_out[k]);
     hal_set_duty(last.duty[0], last.duty[1]);
-    tick_count++;
-    if (telemetry_every && tick_count % telemetry_every == 0) send_telemetry();
+    uint32_t n = tick_count + 1, every = telemetry_every;
+    tick_count = n;
+    if (every && n % every == 0) post_telemetry();
 }
 
 void app_timer_tick(const hal_sensors_t *s)
@@ -134,31 +176,74 @@ static uint8_t on_param(const mp_frame_t *f)
     if (count == 0) return MP_ST_CHAIN;
     for (int k = 0; k < n; k++) /* all indices first: a frame is applied whole or not at all */
         if (mp_get_u16(f->payload + 2 + 6 * k) >= count) return MP_ST_INDEX;
-    /* a chain's block is its instance's: only while disengaged, and it stops being usable */
-    if (chain != APP_CHAIN_CLUTCH && clutch.state != CL_DISENGAGED) return MP_ST_STATE;
-    int32_t *dst = chain == APP_CHAIN_CLUTCH ? staged_clutch.p : chain_param_words(chain);
-    for (int k = 0; k < n; k++) {
-        const uint8_t *q = f->payload + 2 + 6 * k;
-        dst[mp_get_u16(q)] = mp_get_i32(q + 2);
+    if (chain == APP_CHAIN_CLUTCH) { /* staged: the tick never reads it */
+        for (int k = 0; k < n; k++) {
+            const uint8_t *q = f->payload + 2 + 6 * k;
+            staged_clutch.p[mp_get_u16(q)] = mp_get_i32(q + 2);
+        }
+        return MP_ST_OK;
     }
-    return MP_ST_OK;
+    /* a chain's block is its instance's: only while disengaged, and it stops being usable; the
+     * check and the write are one critical section (the tick runs the active chain) */
+    uint8_t st = MP_ST_OK;
+    APP_CRIT_ENTER();
+    if (clutch.state != CL_DISENGAGED) {
+        st = MP_ST_STATE;
+    } else {
+        CLUTCH_RACE_POINT();
+        int32_t *dst = chain_param_words(chain);
+        for (int k = 0; k < n; k++) {
+            const uint8_t *q = f->payload + 2 + 6 * k;
+            dst[mp_get_u16(q)] = mp_get_i32(q + 2);
+        }
+    }
+    APP_CRIT_EXIT();
+    return st;
 }
 
 static uint8_t on_commit(const mp_frame_t *f)
 {
     int chain = f->payload[0];
     if (chain != APP_CHAIN_CLUTCH && chain_param_count(chain) == 0) return MP_ST_CHAIN;
-    if (clutch.state != CL_DISENGAGED) return MP_ST_STATE;
     int err;
-    hal_irq_disable();
+    APP_CRIT_ENTER();
+    if (clutch.state != CL_DISENGAGED) {
+        APP_CRIT_EXIT();
+        return MP_ST_STATE;
+    }
+    CLUTCH_RACE_POINT();
     if (chain == APP_CHAIN_CLUTCH) {
         err = clutch_params_check(&staged_clutch);
-        if (!err) clutch.par = staged_clutch;
+        if (!err)
+            for (int i = 0; i < CP_COUNT; i++) clutch.par.p[i] = staged_clutch.p[i];
     } else {
         err = chain_configure(chain);
     }
-    hal_irq_enable();
+    APP_CRIT_EXIT();
     return err ? (uint8_t)(MP_ST_PARAM_BASE + (err > 200 ? 200 : err)) : MP_ST_OK;
+}
+
+/* a clutch command, its state check and its write masked from the tick */
+static uint8_t clutch_command(int code)
+{
+    int st;
+    APP_CRIT_ENTER();
+    switch (code) {
+    case MP_CMD_ENGAGE:
+        if (chain_active() < 0) {
+            st = MP_ST_STATE;
+            break;
+        }
+        st = clutch.state == CL_DISENGAGED ? MP_ST_OK : MP_ST_STATE;
+        if (st == MP_ST_OK) chain_reset();
+        if (st == MP_ST_OK) st = clutch_engage(&clutch);
+        break;
+    case MP_CMD_DISENGAGE: st = clutch_disengage(&clutch); break;
+    case MP_CMD_DEMAG: st = clutch_demagnetize(&clutch); break;
+    default: st = clutch_clear_fault(&clutch); break;
+    }
+    APP_CRIT_EXIT();
+    return (uint8_t)st;
 }
 
 static uint8_t on_command(const mp_frame_t *f)
@@ -166,12 +251,9 @@ static uint8_t on_command(const mp_frame_t *f)
     int32_t arg = mp_get_i32(f->payload + 1);
     switch (f->payload[0]) {
     case MP_CMD_ENGAGE:
-        if (chain_active() < 0) return MP_ST_STATE;
-        chain_reset();
-        return (uint8_t)clutch_engage(&clutch);
-    case MP_CMD_DISENGAGE: return (uint8_t)clutch_disengage(&clutch);
-    case MP_CMD_DEMAG: return (uint8_t)clutch_demagnetize(&clutch);
-    case MP_CMD_CLEAR_FAULT: return (uint8_t)clutch_clear_fault(&clutch);
+    case MP_CMD_DISENGAGE:
+    case MP_CMD_DEMAG:
+    case MP_CMD_CLEAR_FAULT: return clutch_command(f->payload[0]);
     case MP_CMD_SET_REF: reference = arg; return MP_ST_OK;
     case MP_CMD_SET_AUX: aux_reference = arg; return MP_ST_OK;
     case MP_CMD_STREAM: telemetry_every = arg > 0 ? (uint32_t)arg : 0; return MP_ST_OK;
@@ -216,13 +298,16 @@ void app_rx_byte(uint8_t b)
 {
     mp_frame_t f;
     if (mp_rx_byte(&rx, b, &f)) dispatch(&f);
+    flush_telemetry();
 }
 
 void app_poll(void)
 {
     int c;
     while ((c = hal_uart_getc()) >= 0) app_rx_byte((uint8_t)c);
+    flush_telemetry();
 }
 
 const mp_counters_t *app_rx_counters(void) { return &rx.cnt; }
-const clutch_t *app_clutch(void) { return &clutch; }
+const volatile clutch_t *app_clutch(void) { return &clutch; }
+uint32_t app_telemetry_dropped(void) { return tele_dropped; }

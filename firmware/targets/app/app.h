@@ -28,6 +28,8 @@ void app_timer_tick(const hal_sensors_t *s);
 void app_rx_byte(uint8_t b);
 
 const mp_counters_t *app_rx_counters(void);
-const clutch_t *app_clutch(void);
+const volatile clutch_t *app_clutch(void);
+/* TELEMETRY payloads the tick could not hand over (the main loop had not sent the last one) */
+uint32_t app_telemetry_dropped(void);
 
 #endif

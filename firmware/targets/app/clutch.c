@@ -31,14 +31,14 @@ int clutch_params_check(const clutch_params_t *p)
     return 0;
 }
 
-void clutch_init(clutch_t *c, const clutch_params_t *p)
+void clutch_init(volatile clutch_t *c, const clutch_params_t *p)
 {
     *c = (clutch_t){0};
-    c->par = *p;
+    for (int i = 0; i < CP_COUNT; i++) c->par.p[i] = p->p[i];
     c->state = CL_DISENGAGED;
 }
 
-static void start_demag(clutch_t *c, uint8_t then)
+static void start_demag(volatile clutch_t *c, uint8_t then)
 {
     c->state = CL_DEMAG;
     c->after_demag = then;
@@ -48,24 +48,26 @@ static void start_demag(clutch_t *c, uint8_t then)
     c->peak = 0;
 }
 
-static void trip(clutch_t *c, uint8_t fault)
+static void trip(volatile clutch_t *c, uint8_t fault)
 {
     c->fault = fault;
     start_demag(c, CL_FAULT);
 }
 
-int clutch_engage(clutch_t *c)
+int clutch_engage(volatile clutch_t *c)
 {
     if (c->state != CL_DISENGAGED) return MP_ST_STATE;
+    CLUTCH_RACE_POINT();
     c->state = CL_ENGAGED;
     c->peak = 0;
     c->collision_count = 0;
     return MP_ST_OK;
 }
 
-int clutch_disengage(clutch_t *c)
+int clutch_disengage(volatile clutch_t *c)
 {
     if (c->state != CL_ENGAGED) return c->state == CL_DISENGAGED ? MP_ST_OK : MP_ST_STATE;
+    CLUTCH_RACE_POINT();
     if (c->peak >= c->par.p[CP_DEMAG_TRIGGER])
         start_demag(c, CL_DISENGAGED);
     else
@@ -73,22 +75,24 @@ int clutch_disengage(clutch_t *c)
     return MP_ST_OK;
 }
 
-int clutch_demagnetize(clutch_t *c)
+int clutch_demagnetize(volatile clutch_t *c)
 {
     if (c->state != CL_DISENGAGED) return MP_ST_STATE;
+    CLUTCH_RACE_POINT();
     start_demag(c, CL_DISENGAGED);
     return MP_ST_OK;
 }
 
-int clutch_clear_fault(clutch_t *c)
+int clutch_clear_fault(volatile clutch_t *c)
 {
     if (c->state != CL_FAULT) return MP_ST_STATE;
+    CLUTCH_RACE_POINT();
     c->state = CL_DISENGAGED;
     c->fault = CF_NONE;
     return MP_ST_OK;
 }
 
-static void demag_step(clutch_t *c, int32_t i_out[2])
+static void demag_step(volatile clutch_t *c, int32_t i_out[2])
 {
     int32_t i = c->demag_sign * c->demag_amp;
     i_out[0] = i_out[1] = i;
@@ -101,55 +105,70 @@ static void demag_step(clutch_t *c, int32_t i_out[2])
     if (c->demag_amp < c->par.p[CP_DEMAG_MIN]) c->state = c->after_demag;
 }
 
-/* which fault, if any, the sensors show (checked while engaged) */
-static uint8_t check_faults(clutch_t *c, const hal_sensors_t *s, int driver_fault)
+/* which fault, if any, the sensors show (checked in every state) */
+static uint8_t check_faults(volatile clutch_t *c, const hal_sensors_t *s, int driver_fault)
 {
-    const int32_t *p = c->par.p;
+    const volatile int32_t *p = c->par.p;
+    /* the collision counter runs every tick, whichever fault is reported first */
+    c->collision_count = iabs(s->torque) > p[CP_COLLISION_TORQUE] ? c->collision_count + 1 : 0;
     if (driver_fault) return CF_DRIVER;
     if (iabs(s->speed) > p[CP_OVERSPEED]) return CF_OVERSPEED;
     for (int k = 0; k < 2; k++) {
         int64_t d = (int64_t)s->isense[k] - p[CP_ISENSE_ZERO];
         if (d > p[CP_OVERCURRENT] || -d > p[CP_OVERCURRENT]) return CF_OVERCURRENT;
     }
-    c->collision_count = iabs(s->torque) > p[CP_COLLISION_TORQUE] ? c->collision_count + 1 : 0;
     if (c->collision_count >= p[CP_COLLISION_TICKS]) return CF_COLLISION;
     return CF_NONE;
 }
 
-void clutch_step(clutch_t *c, const hal_sensors_t *s, int driver_fault, const int32_t i_ctrl[2], int32_t i_out[2])
+void clutch_step(volatile clutch_t *c, const hal_sensors_t *s, int driver_fault, const int32_t i_ctrl[2], int32_t i_out[2])
 {
     i_out[0] = i_out[1] = 0;
-    if (c->state == CL_ENGAGED) {
-        uint8_t f = check_faults(c, s, driver_fault);
-        if (f != CF_NONE) {
-            trip(c, f);
-        } else {
+    uint8_t f = check_faults(c, s, driver_fault);
+    switch (c->state) {
+    case CL_ENGAGED:
+        if (f == CF_NONE) {
             for (int k = 0; k < 2; k++) {
                 i_out[k] = i_ctrl[k];
                 if (iabs(i_ctrl[k]) > c->peak) c->peak = iabs(i_ctrl[k]);
             }
             return;
         }
-    }
-    if (c->state == CL_DEMAG) {
-        /* a driver fault stops even the demagnetization: the bridge cannot be trusted */
-        if (driver_fault) {
-            c->fault = CF_DRIVER;
+        trip(c, f); /* and its first demagnetization step this tick */
+        break;
+    case CL_DISENGAGED:
+        if (f == CF_NONE) return;
+        if (f == CF_DRIVER) { /* the bridge cannot be trusted: no demagnetization */
+            c->fault = f;
             c->state = CL_FAULT;
             return;
         }
-        demag_step(c, i_out);
+        trip(c, f);
+        break;
+    case CL_DEMAG:
+        if (f != CF_NONE && c->fault == CF_NONE) c->fault = f; /* the routine then ends in FAULT */
+        if (f != CF_NONE) c->after_demag = CL_FAULT;
+        break;
+    default: /* CL_FAULT: the first fault stays latched, zero current */
+        return;
     }
+    /* demagnetizing: a driver fault stops even the demagnetization (the bridge cannot be trusted) */
+    if (f == CF_DRIVER) {
+        c->fault = CF_DRIVER;
+        c->state = CL_FAULT;
+        return;
+    }
+    demag_step(c, i_out);
 }
 
-int16_t clutch_duty(const clutch_t *c, int32_t i_cmd)
+int16_t clutch_duty(const volatile clutch_t *c, int32_t i_cmd)
 {
     int64_t p = (int64_t)i_cmd * c->par.p[CP_DUTY_PER_A];
     int64_t d = p >= 0 ? (p + (1 << 13)) >> 14 : -((-p + (1 << 13)) >> 14);
     return (int16_t)(d > 32767 ? 32767 : d < -32767 ? -32767 : d);
 }
 
-int32_t clutch_isense_q14(const clutch_t *c, int32_t code)
+int32_t clutch_isense_q14(const volatile clutch_t *c, int32_t code)
 {
     int64_t p = ((int64_t)code - c->par.p[CP_ISENSE_ZERO]) * c->par.p[CP_ISENSE_GAIN];
     int64_t i = p >= 0 ? (p + (1 << 7)) >> 8 : -((-p + (1 << 7)) >> 8);

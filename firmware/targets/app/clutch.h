@@ -9,13 +9,30 @@
  *   - disengage after high-current use (peak >= demag_trigger): demagnetize first.
  *   - demagnetizing: a decaying alternating current, +A, -A d, +A d^2, ... each held demag_half_ticks,
  *     until the amplitude falls below demag_min; it drives the fluid's remanent field (and so the
- *     remanent torque) towards zero. Currents are in the controller's output format. */
+ *     remanent torque) towards zero. Currents are in the controller's output format.
+ *   - the faults are checked in every state: disengaged, a fault latches it and demagnetizes into
+ *     FAULT (a driver fault goes to FAULT at once); demagnetizing, a driver fault stops the routine
+ *     (FAULT at once) and any other fault is latched and the routine then ends in FAULT; in FAULT the
+ *     first fault stays latched.
+ *
+ * Concurrency: the control tick (an interrupt on the STM32) runs clutch_step; the commands run in
+ * the main loop and the application calls them inside a critical section (app.c), so a fault the tick
+ * latches is never overwritten by a command's write. The instance is volatile. CLUTCH_RACE_POINT()
+ * marks, in each command, the place between its state check and its write: the host test defines
+ * APP_RACE_HOOK and fires the tick there. */
 #ifndef MRACT_CLUTCH_H
 #define MRACT_CLUTCH_H
 
 #include <stdint.h>
 
 #include "hal.h"
+
+#ifdef APP_RACE_HOOK
+void app_race_hook(void); /* the host test's "the tick interrupt fires now" */
+#define CLUTCH_RACE_POINT() app_race_hook()
+#else
+#define CLUTCH_RACE_POINT() ((void)0)
+#endif
 
 enum clutch_state { CL_DISENGAGED = 0, CL_ENGAGED = 1, CL_DEMAG = 2, CL_FAULT = 3 };
 enum clutch_fault { CF_NONE = 0, CF_OVERSPEED = 1, CF_COLLISION = 2, CF_OVERCURRENT = 3, CF_DRIVER = 4 };
@@ -32,6 +49,7 @@ typedef struct {
 
 typedef struct {
     clutch_params_t par;
+    /* written by the tick and (inside a critical section) by the commands */
     uint8_t state, fault, after_demag; /* after_demag: the state demagnetizing ends in */
     int32_t peak;                      /* peak |current command| while engaged */
     int32_t demag_amp;                 /* current half-cycle's amplitude */
@@ -43,25 +61,25 @@ typedef struct {
 /* 0 if the block is valid, else 1 + the index of the first bad parameter (the block is not used) */
 int clutch_params_check(const clutch_params_t *p);
 void clutch_default_params(clutch_params_t *p);
-void clutch_init(clutch_t *c, const clutch_params_t *p);
+void clutch_init(volatile clutch_t *c, const clutch_params_t *p);
 
 /* commands; each returns 0 or an MP_ST_* status (not allowed in this state) */
-int clutch_engage(clutch_t *c);
-int clutch_disengage(clutch_t *c);
-int clutch_demagnetize(clutch_t *c);
-int clutch_clear_fault(clutch_t *c);
+int clutch_engage(volatile clutch_t *c);
+int clutch_disengage(volatile clutch_t *c);
+int clutch_demagnetize(volatile clutch_t *c);
+int clutch_clear_fault(volatile clutch_t *c);
 
 /* One tick: i_ctrl are the controller's commands (used only while engaged); writes the applied
  * commands to i_out. driver_fault: the H-bridge's fault pin. */
-void clutch_step(clutch_t *c, const hal_sensors_t *s, int driver_fault, const int32_t i_ctrl[2], int32_t i_out[2]);
+void clutch_step(volatile clutch_t *c, const hal_sensors_t *s, int driver_fault, const int32_t i_ctrl[2], int32_t i_out[2]);
 
 /* H-bridge duty of a coil current command (Q3.14 A): the coil's static feedforward
  * duty = i R / V_supply, with CP_DUTY_PER_A = 32767 R / V_supply (duty units per ampere),
  * rounded half away from zero and saturated to +-32767. */
-int16_t clutch_duty(const clutch_t *c, int32_t i_cmd);
+int16_t clutch_duty(const volatile clutch_t *c, int32_t i_cmd);
 
 /* A current-sense code as a coil current, Q3.14 A: (code - CP_ISENSE_ZERO) * CP_ISENSE_GAIN / 2^8
  * (the gain: Q3.14 A per code, with 8 more fraction bits), rounded half away, saturated to s18. */
-int32_t clutch_isense_q14(const clutch_t *c, int32_t code);
+int32_t clutch_isense_q14(const volatile clutch_t *c, int32_t code);
 
 #endif

@@ -269,6 +269,9 @@ int main(void)
     TIM_CNT(TIM3) = 65530, hal_read_sensors(&s);
     TIM_CNT(TIM3) = 4, hal_read_sensors(&s);
     CHECK(s.speed == 10); /* across the 16-bit wrap */
+    /* the encoder where the application's ticks start (faults are checked while disengaged too, so a
+     * stale count would read as an over-speed) */
+    TIM_CNT(TIM3) = 1000, hal_read_sensors(&s);
     CHECK(!hal_driver_fault());
     GPIO_IDR(GPIOE) = 0;
     CHECK(hal_driver_fault());
