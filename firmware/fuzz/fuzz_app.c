@@ -10,8 +10,11 @@
 #include "chain.h"
 
 /* host HAL: no hardware, replies discarded */
-void hal_init(void) {}
+int hal_init(void) { return HAL_BOOT_OK; }
 void hal_set_duty(int16_t d0, int16_t d1) { (void)d0, (void)d1; }
+void hal_safe_state(void) {}
+void hal_outputs_on(void) {}
+void hal_panic(void) {}
 int hal_driver_fault(void) { return 0; }
 int hal_uart_getc(void) { return -1; }
 void hal_uart_write(const uint8_t *p, size_t n) { (void)p, (void)n; }
@@ -27,7 +30,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     uint8_t wire[MP_MAX_WIRE], payload[MP_MAX_PAYLOAD];
     uint16_t seq = 0;
-    app_init();
+    app_init(HAL_BOOT_OK);
     for (size_t i = 0; i + 2 <= size;) {
         uint8_t type = types[data[i] % sizeof types];
         size_t len = data[i + 1] % (MP_MAX_PAYLOAD + 1);

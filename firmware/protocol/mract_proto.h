@@ -24,7 +24,8 @@ enum mp_type {
 
 enum mp_command {
     MP_CMD_ENGAGE = 1, MP_CMD_DISENGAGE, MP_CMD_DEMAG, MP_CMD_CLEAR_FAULT, MP_CMD_SET_REF, MP_CMD_STATS,
-    MP_CMD_STREAM, MP_CMD_HALT, MP_CMD_SET_AUX
+    MP_CMD_STREAM, MP_CMD_HALT, MP_CMD_SET_AUX,
+    MP_CMD_TEST_CRASH /* test builds only (APP_TEST_COMMANDS, the QEMU image): a HardFault */
 };
 
 enum mp_status {

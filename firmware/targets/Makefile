@@ -28,7 +28,7 @@ $(BUILD)/stm32f4.elf: stm32f4/startup.c stm32f4/hal_stm32f4.c stm32f4/main.c $(A
 
 $(BUILD)/qemu.elf: stm32f4/startup.c qemu/hal_qemu.c qemu/main.c $(APP_SRC) $(wildcard */*.h)
 	@mkdir -p $(BUILD)
-	$(CROSS)gcc $(ARM_FLAGS) -DAPP_LOCKSTEP=1 $(filter %.c,$^) $(LD_FLAGS) -o $@
+	$(CROSS)gcc $(ARM_FLAGS) -DAPP_LOCKSTEP=1 -DAPP_TEST_COMMANDS=1 $(filter %.c,$^) $(LD_FLAGS) -o $@
 	$(CROSS)size $@
 
 $(BUILD)/test_app: test_app.c check.h app/app.c app/clutch.c $(FW)/protocol/mract_proto.c $(wildcard */*.h)

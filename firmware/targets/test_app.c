@@ -13,8 +13,12 @@ static uint8_t tx[1 << 16];
 static size_t tx_n;
 static int16_t duty[2];
 static int driver_fault;
-void hal_init(void) {}
+int hal_init(void) { return HAL_BOOT_OK; }
+static int outputs_on, safe_calls;
 void hal_set_duty(int16_t d0, int16_t d1) { duty[0] = d0, duty[1] = d1; }
+void hal_safe_state(void) { duty[0] = duty[1] = 0, outputs_on = 0, safe_calls++; }
+void hal_outputs_on(void) { outputs_on = 1; }
+void hal_panic(void) { hal_safe_state(); }
 int hal_driver_fault(void) { return driver_fault; }
 int hal_uart_getc(void) { return -1; }
 void hal_uart_write(const uint8_t *p, size_t n)
@@ -255,7 +259,7 @@ int main(void)
 {
     int32_t i0;
     mp_rx_init(&host_rx, 1);
-    app_init();
+    app_init(HAL_BOOT_OK);
     CHECK(tx_n > 0); /* boot STATS */
 
     /* no chain yet: engage refused; a bad block is rejected and not used */
@@ -399,6 +403,39 @@ int main(void)
         CHECK(request(MP_COMMAND, p, 5) && reply.type == MP_STATS && mp_get_u32(reply.payload + 4) == 1);
     }
     race_tests();
+
+    /* the safe state: held in FAULT whatever the fault, outputs on outside it; a tick without a valid
+     * reading (the ADC timed out) latches FAULT at once; a watchdog reset or a failed clock start-up
+     * boots into FAULT */
+    {
+        hal_sensors_t s = sensors(100, 0, 0);
+        app_timer_tick(&s);
+        CHECK(app_clutch()->state == CL_DISENGAGED && outputs_on);
+        CHECK(command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        app_timer_tick(&s);
+        CHECK(outputs_on && app_clutch()->state == CL_ENGAGED);
+        app_fault_tick(CF_ADC);
+        CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_ADC && !outputs_on && duty[0] == 0);
+        app_timer_tick(&s);
+        CHECK(app_clutch()->state == CL_FAULT && !outputs_on && duty[0] == 0 && duty[1] == 0);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK);
+        app_timer_tick(&s);
+        CHECK(outputs_on && app_clutch()->state == CL_DISENGAGED);
+        app_init(HAL_BOOT_WATCHDOG);
+        CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_WATCHDOG && !outputs_on);
+        app_init(HAL_BOOT_CLOCK);
+        CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_CLOCK);
+        app_init(HAL_BOOT_OK);
+        CHECK(app_clutch()->state == CL_DISENGAGED && app_clutch()->fault == CF_NONE && !outputs_on);
+        tx_n = 0;
+        app_panic_report(CF_CRASH);
+        mp_frame_t f;
+        mp_rx_t r;
+        int got = 0;
+        mp_rx_init(&r, 0);
+        for (size_t i = 0; i < tx_n; i++) got |= mp_rx_byte(&r, tx[i], &f);
+        CHECK(got && f.type == MP_STATS && f.payload[23] == CL_FAULT && app_clutch()->fault == CF_CRASH);
+    }
     int rc = check_summary("app");
     return rc || race_passed != race_total;
 }

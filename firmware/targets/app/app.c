@@ -120,7 +120,7 @@ static void flush_telemetry(void)
     send(MP_TELEMETRY, p, TELE_LEN);
 }
 
-void app_init(void)
+void app_init(int boot)
 {
     chain_init();
     mp_rx_init(&rx, 1);
@@ -132,7 +132,38 @@ void app_init(void)
     tele_ready = 0;
     tele_dropped = 0;
     reference = aux_reference = 0;
+    hal_safe_state();
+    if (boot == HAL_BOOT_WATCHDOG) clutch_force_fault(&clutch, CF_WATCHDOG);
+    if (boot == HAL_BOOT_CLOCK) clutch_force_fault(&clutch, CF_CLOCK);
     /* announce the boot: a host may have sent bytes before the UART was enabled (they are lost) */
+    send_stats();
+}
+
+/* the bridges: in FAULT the safe state (compares zero, main output off, drivers asleep), whatever the
+ * fault; otherwise outputs on and this tick's duties */
+static void apply_outputs(void)
+{
+    if (clutch.state == CL_FAULT) {
+        last.duty[0] = last.duty[1] = 0;
+        hal_safe_state();
+        return;
+    }
+    hal_outputs_on();
+    hal_set_duty(last.duty[0], last.duty[1]);
+}
+
+void app_fault_tick(uint8_t fault)
+{
+    last.n_out = 0;
+    last.insns = 0;
+    clutch_force_fault(&clutch, fault);
+    apply_outputs();
+    tick_count = tick_count + 1;
+}
+
+void app_panic_report(uint8_t fault)
+{
+    clutch_force_fault(&clutch, fault);
     send_stats();
 }
 
@@ -154,7 +185,7 @@ void app_tick(const hal_sensors_t *s, const int32_t *in)
      * or a chain without one) the coil's feedforward of the applied commands */
     for (int k = 0; k < 2; k++)
         last.duty[k] = (has_duty && clutch.state == CL_ENGAGED) ? duty[k] : clutch_duty(&clutch, i_out[k]);
-    hal_set_duty(last.duty[0], last.duty[1]);
+    apply_outputs();
     uint32_t n = tick_count + 1, every = telemetry_every;
     tick_count = n;
     if (every && n % every == 0) post_telemetry();
@@ -258,6 +289,11 @@ static uint8_t on_command(const mp_frame_t *f)
     case MP_CMD_SET_AUX: aux_reference = arg; return MP_ST_OK;
     case MP_CMD_STREAM: telemetry_every = arg > 0 ? (uint32_t)arg : 0; return MP_ST_OK;
     case MP_CMD_HALT: return hal_halt() ? MP_ST_OK : MP_ST_COMMAND;
+#ifdef APP_TEST_COMMANDS
+    case MP_CMD_TEST_CRASH: /* a HardFault: an undefined instruction (no UsageFault enabled: escalates) */
+        __asm volatile("udf #0");
+        return MP_ST_OK;
+#endif
     default: return MP_ST_COMMAND;
     }
 }

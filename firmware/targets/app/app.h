@@ -17,13 +17,19 @@
 
 enum { APP_CHAIN_CLUTCH = 3 }; /* PARAM/COMMIT chain id of the clutch state machine's block */
 
-void app_init(void);
+/* boot: hal_init's HAL_BOOT_* (a watchdog reset or a failed clock start-up latch FAULT at once) */
+void app_init(int boot);
 /* main loop: parse every waiting byte and act on accepted frames */
 void app_poll(void);
 /* one control tick: the sensor reading the clutch state machine checks and the chain's input vector */
 void app_tick(const hal_sensors_t *s, const int32_t *in);
 /* the timer interrupt's tick: the chain's inputs from the sensors and the commanded references */
 void app_timer_tick(const hal_sensors_t *s);
+/* a tick without a valid reading (hal_read_sensors timed out): latch `fault`, outputs safe */
+void app_fault_tick(uint8_t fault);
+/* the fault handler's report (hal_panic of a target that can still talk, the QEMU build): FAULT with
+ * `fault` latched, and one STATS frame sent from the handler (the main loop never runs again) */
+void app_panic_report(uint8_t fault);
 /* feed one received byte (app_poll does this for hal_uart_getc's bytes) */
 void app_rx_byte(uint8_t b);
 

@@ -92,6 +92,12 @@ int clutch_clear_fault(volatile clutch_t *c)
     return MP_ST_OK;
 }
 
+void clutch_force_fault(volatile clutch_t *c, uint8_t fault)
+{
+    if (c->state != CL_FAULT || c->fault == CF_NONE) c->fault = fault;
+    c->state = CL_FAULT;
+}
+
 static void demag_step(volatile clutch_t *c, int32_t i_out[2])
 {
     int32_t i = c->demag_sign * c->demag_amp;

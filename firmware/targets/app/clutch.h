@@ -35,7 +35,13 @@ void app_race_hook(void); /* the host test's "the tick interrupt fires now" */
 #endif
 
 enum clutch_state { CL_DISENGAGED = 0, CL_ENGAGED = 1, CL_DEMAG = 2, CL_FAULT = 3 };
-enum clutch_fault { CF_NONE = 0, CF_OVERSPEED = 1, CF_COLLISION = 2, CF_OVERCURRENT = 3, CF_DRIVER = 4 };
+enum clutch_fault {
+    CF_NONE = 0, CF_OVERSPEED = 1, CF_COLLISION = 2, CF_OVERCURRENT = 3, CF_DRIVER = 4,
+    /* latched by the application (clutch_force_fault), FAULT at once with the outputs off: a reset by
+     * the watchdog, a clock that did not start, an ADC conversion that did not end, a crash (reported
+     * by the fault handler of a test build) */
+    CF_WATCHDOG = 5, CF_CLOCK = 6, CF_ADC = 7, CF_CRASH = 8
+};
 
 /* parameter block (PARAM chain 3, indices in this order) */
 enum clutch_param {
@@ -68,6 +74,8 @@ int clutch_engage(volatile clutch_t *c);
 int clutch_disengage(volatile clutch_t *c);
 int clutch_demagnetize(volatile clutch_t *c);
 int clutch_clear_fault(volatile clutch_t *c);
+/* FAULT at once with this fault latched (the first one stays if already in FAULT): no demagnetization */
+void clutch_force_fault(volatile clutch_t *c, uint8_t fault);
 
 /* One tick: i_ctrl are the controller's commands (used only while engaged); writes the applied
  * commands to i_out. driver_fault: the H-bridge's fault pin. */

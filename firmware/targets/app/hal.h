@@ -15,11 +15,25 @@ typedef struct {
     int32_t speed;      /* slip/joint speed code (encoder counts per tick), signed */
 } hal_sensors_t;
 
-void hal_init(void);
-/* targets with a control timer (stm32f4): call fn from the 1 kHz interrupt from now on */
+/* what hal_init found: a reset by the watchdog, a clock that did not start (the board then runs
+ * on its internal oscillator); the application starts in FAULT on either */
+enum { HAL_BOOT_OK = 0, HAL_BOOT_WATCHDOG = 1, HAL_BOOT_CLOCK = 2 };
+/* the bridges' outputs start in the safe state (hal_safe_state); returns HAL_BOOT_* */
+int hal_init(void);
+/* targets with a control timer (stm32f4): call fn from the 1 kHz interrupt from now on, and start
+ * the independent watchdog, which each completed tick kicks (a tick that stops resets the chip) */
 void hal_start_tick(void (*fn)(void));
-/* targets with sensors (stm32f4): this tick's reading */
-void hal_read_sensors(hal_sensors_t *s);
+/* targets with sensors (stm32f4): this tick's reading; 0, or -1 when a conversion did not end
+ * within its timeout (the reading is then not valid: the application takes the fault path) */
+int hal_read_sensors(hal_sensors_t *s);
+/* The safe state: both PWM compares zero, the timer's main output off (TIM1 MOE cleared) and the
+ * drivers asleep (DRV8874 nSLEEP low). Idempotent; safe from any context, including a fault handler.
+ * hal_outputs_on undoes it (MOE set, nSLEEP high); the application calls it only outside FAULT. */
+void hal_safe_state(void);
+void hal_outputs_on(void);
+/* a fault handler's last call (HardFault, any unexpected exception: startup.c's Default_Handler):
+ * the safe state, then the target's report; it does not return on a target (the watchdog resets) */
+void hal_panic(void);
 /* signed H-bridge duties, +-32767 = +-100 %: sign -> DRV8874 PH pin, magnitude -> EN PWM */
 void hal_set_duty(int16_t d0, int16_t d1);
 /* 1 while the H-bridge driver reports a fault (DRV8874 nFAULT low) */

@@ -11,10 +11,11 @@
 #include "stm32f4_regs.h"
 
 static int16_t duty[2];
+static volatile int outputs_on = 0; /* the safe state's stand-in: QEMU has no TIM1 or bridge pins */
 static volatile uint8_t rx_buf[256];
 static volatile uint8_t rx_head, rx_tail; /* uint8_t indices wrap with the 256-byte buffer */
 
-void hal_init(void)
+int hal_init(void)
 {
     USART_CR1(USART1) = USART_CR1_UE | USART_CR1_TE | USART_CR1_RE | USART_CR1_RXNEIE;
     NVIC_ISER(IRQ_USART1 / 32) = 1u << (IRQ_USART1 % 32);
@@ -22,10 +23,27 @@ void hal_init(void)
     TIM_ARR(TIM2) = 0xFFFFFFFFu;
     TIM_EGR(TIM2) = 1u; /* load the prescaler */
     TIM_CR1(TIM2) = TIM_CR1_CEN;
+    hal_safe_state();
+    return HAL_BOOT_OK;
+}
+
+void hal_safe_state(void)
+{
+    duty[0] = duty[1] = 0;
+    outputs_on = 0;
+}
+
+void hal_outputs_on(void) { outputs_on = 1; }
+
+void hal_panic(void)
+{
+    hal_irq_disable();
+    hal_safe_state();
 }
 
 void hal_set_duty(int16_t d0, int16_t d1)
 {
+    if (!outputs_on) d0 = d1 = 0;
     duty[0] = d0;
     duty[1] = d1;
 }

@@ -4,10 +4,19 @@
  *   PA0/PA1  ADC1 IN0/IN1   Hall sensors 0/1          PE9/PE11  TIM1 CH1/CH2  EN (PWM, 20 kHz)
  *   PA4/PA5  ADC1 IN4/IN5   DRV8874 IPROPI 0/1        PE8/PE10  GPIO          PH (direction)
  *   PA6      ADC2 IN6       torque sensor amplifier   PE12      GPIO out      nSLEEP (high: awake)
- *   PB4/PB5  TIM3 CH1/CH2   encoder (slip speed)      PE13      GPIO in       nFAULT (low: fault)
- *   PA9/PA10 USART1 TX/RX   bench protocol, 921600 Bd
+ *   PB4/PB5  TIM3 CH1/CH2   encoder (slip speed)      PE15      TIM1_BKIN     nFAULT (low: fault; both
+ *   PA9/PA10 USART1 TX/RX   bench protocol, 921600 Bd                          drivers' open drains)
  * TIM2 raises the 1 kHz control interrupt (main.c). Clock: 8 MHz HSE -> PLL 168 MHz, APB1 42 MHz,
- * APB2 84 MHz (timers at 84 / 168 MHz). */
+ * APB2 84 MHz (timers at 84 / 168 MHz).
+ *
+ * Safe state (hal_safe_state): TIM1 compares zero, TIM1 MOE cleared (EN low), nSLEEP low. It is
+ * where hal_init leaves the bridges, what the application holds in FAULT, and what hal_panic (every
+ * fault handler) sets. nFAULT is TIM1's break input (active low): a driver fault clears MOE in
+ * hardware at once, and latches BIF, which hal_driver_fault reports. The independent watchdog (about
+ * 5 ms) is kicked at the end of every control tick; its reset boots into FAULT (HAL_BOOT_WATCHDOG).
+ * Every wait for the hardware is bounded: HSE, PLL and the clock switch (on a timeout the board stays
+ * on the 16 MHz HSI and boots into FAULT, HAL_BOOT_CLOCK) and the ADC's end of conversion in the tick
+ * (hal_read_sensors returns -1; the application latches the ADC fault). */
 #include "hal.h"
 #include "stm32f4_regs.h"
 
@@ -31,25 +40,71 @@ static void gpio_mode(uint32_t port, unsigned pin, unsigned mode, unsigned af)
     }
 }
 
-static void clock_init(void)
+/* bounded waits: loop iterations (a few cycles each) far beyond what the hardware needs */
+#define CLOCK_WAIT_LOOPS 200000u /* HSE start-up is ~2 ms at most; >= 10 ms at 16 MHz HSI */
+#define ADC_WAIT_LOOPS 2000u     /* the 4 + 1 conversions take ~5 us; this is >= 20 us, << 1 ms */
+
+static int wait_bits(uint32_t addr, uint32_t mask, uint32_t want, uint32_t loops)
+{
+    for (uint32_t n = 0; n < loops; n++)
+        if ((REG(addr) & mask) == want) return 0;
+    return -1;
+}
+
+/* 0, or -1 when a clock did not start in time (the board is then left on HSI) */
+static int clock_init(void)
 {
     RCC_CR |= 1u << 16; /* HSE on */
-    while (!(RCC_CR & (1u << 17))) {
+    if (wait_bits(RCC_BASE + 0x00u, 1u << 17, 1u << 17, CLOCK_WAIT_LOOPS)) {
+        RCC_CR &= ~(1u << 16);
+        return -1;
     }
     FLASH_ACR = (1u << 8) | (1u << 9) | (1u << 10) | 5u; /* prefetch, caches, 5 wait states */
     /* PLLM 8, PLLN 336, PLLP 2 (00), PLLQ 7, source HSE */
     RCC_PLLCFGR = 8u | (336u << 6) | (0u << 16) | (1u << 22) | (7u << 24);
     RCC_CR |= 1u << 24;
-    while (!(RCC_CR & (1u << 25))) {
-    }
+    if (wait_bits(RCC_BASE + 0x00u, 1u << 25, 1u << 25, CLOCK_WAIT_LOOPS)) return -1;
     RCC_CFGR = (5u << 10) | (4u << 13) | 2u; /* APB1 /4, APB2 /2, SYSCLK = PLL */
-    while ((RCC_CFGR & (3u << 2)) != (2u << 2)) {
+    if (wait_bits(RCC_BASE + 0x08u, 3u << 2, 2u << 2, CLOCK_WAIT_LOOPS)) {
+        RCC_CFGR = 0; /* back to HSI */
+        return -1;
     }
+    return 0;
 }
 
-void hal_init(void)
+static volatile int outputs_enabled; /* by hal_outputs_on, since the last hal_safe_state */
+
+void hal_safe_state(void)
 {
-    clock_init();
+    outputs_enabled = 0;
+    TIM_CCR1(TIM1) = 0;
+    TIM_CCR2(TIM1) = 0;
+    TIM_BDTR(TIM1) &= ~TIM_BDTR_MOE;
+    GPIO_BSRR(GPIOE) = 1u << (12 + 16); /* nSLEEP low */
+}
+
+void hal_outputs_on(void)
+{
+    if (outputs_enabled) return; /* MOE may have been cleared by a break since: the fault path decides */
+    /* off -> on (clear fault): a break latched while off is forgotten; while nFAULT is still low the
+     * hardware keeps MOE cleared, and the next tick reads the fault again */
+    TIM_SR(TIM1) = ~TIM_SR_BIF;
+    GPIO_BSRR(GPIOE) = 1u << 12;
+    TIM_BDTR(TIM1) |= TIM_BDTR_MOE;
+    outputs_enabled = 1;
+}
+
+void hal_panic(void)
+{
+    CPU_IRQ_OFF();
+    hal_safe_state();
+}
+
+int hal_init(void)
+{
+    int boot = (RCC_CSR & RCC_CSR_IWDGRSTF) ? HAL_BOOT_WATCHDOG : HAL_BOOT_OK;
+    RCC_CSR |= RCC_CSR_RMVF; /* clear the reset flags for the next boot */
+    if (clock_init() != 0 && boot == HAL_BOOT_OK) boot = HAL_BOOT_CLOCK;
     RCC_AHB1ENR |= (1u << 0) | (1u << 1) | (1u << 4); /* GPIOA, GPIOB, GPIOE */
     RCC_APB1ENR |= (1u << 0) | (1u << 1);             /* TIM2, TIM3 */
     RCC_APB2ENR |= (1u << 0) | (1u << 4) | (1u << 8) | (1u << 9); /* TIM1, USART1, ADC1, ADC2 */
@@ -66,20 +121,25 @@ void hal_init(void)
     ADC_CR1(ADC1) = ADC_CR1(ADC2) = 1u << 8; /* scan */
     ADC_CR2(ADC1) = ADC_CR2(ADC2) = ADC_CR2_ADON;
 
-    /* H-bridges: EN on TIM1 CH1/CH2 (AF1), PH and nSLEEP outputs, nFAULT input with pull-up */
+    /* H-bridges: EN on TIM1 CH1/CH2 (AF1), PH and nSLEEP outputs (nSLEEP low first: asleep),
+     * nFAULT on TIM1_BKIN (PE15, AF1) with pull-up */
+    GPIO_BSRR(GPIOE) = 1u << (12 + 16);
     gpio_mode(GPIOE, 9, 2u, 1u);
     gpio_mode(GPIOE, 11, 2u, 1u);
     gpio_mode(GPIOE, 8, 1u, 0);
     gpio_mode(GPIOE, 10, 1u, 0);
     gpio_mode(GPIOE, 12, 1u, 0);
-    gpio_mode(GPIOE, 13, 0u, 0);
-    GPIO_PUPDR(GPIOE) |= 1u << (2 * 13);
-    GPIO_BSRR(GPIOE) = 1u << 12;
+    gpio_mode(GPIOE, 15, 2u, 1u);
+    GPIO_PUPDR(GPIOE) |= 1u << (2 * 15);
     TIM_PSC(TIM1) = 0;
     TIM_ARR(TIM1) = PWM_ARR;
+    TIM_CCR1(TIM1) = 0;
+    TIM_CCR2(TIM1) = 0;
     TIM_CCMR1(TIM1) = (6u << 4) | (1u << 3) | (6u << 12) | (1u << 11); /* PWM mode 1, preload */
     TIM_CCER(TIM1) = (1u << 0) | (1u << 4);
-    TIM_BDTR(TIM1) = 1u << 15; /* main output enable */
+    /* break input on, active low (BKP = 0), no automatic output enable: MOE stays off until
+     * hal_outputs_on (the application's first tick outside FAULT) */
+    TIM_BDTR(TIM1) = TIM_BDTR_BKE;
     TIM_EGR(TIM1) = 1u;
     TIM_CR1(TIM1) = TIM_CR1_CEN;
 
@@ -104,7 +164,8 @@ void hal_init(void)
     DEMCR |= 1u << 24;
     DWT_CYCCNT = 0;
     DWT_CTRL |= 1u;
-
+    hal_safe_state();
+    return boot;
 }
 
 static void (*tick_fn)(void);
@@ -120,6 +181,13 @@ void hal_start_tick(void (*fn)(void))
     TIM_DIER(TIM2) = 1u;
     NVIC_IPR8(IRQ_TIM2) = 0x00u;
     NVIC_ISER(IRQ_TIM2 / 32) = 1u << (IRQ_TIM2 % 32);
+    /* IWDG: LSI 32 kHz / 4 = 8 kHz, reload 39: 5 ms (2.7 .. 9.4 ms over the LSI's 17 .. 47 kHz),
+     * at least two ticks; started last, kicked by every completed tick */
+    IWDG_KR = 0x5555u;
+    IWDG_PR = 0u;
+    IWDG_RLR = 39u;
+    IWDG_KR = 0xAAAAu;
+    IWDG_KR = 0xCCCCu;
     TIM_CR1(TIM2) = TIM_CR1_CEN;
 }
 
@@ -127,16 +195,18 @@ void TIM2_IRQHandler(void)
 {
     TIM_SR(TIM2) = 0;
     tick_fn();
+    IWDG_KR = 0xAAAAu; /* the tick completed */
 }
 
-void hal_read_sensors(hal_sensors_t *s)
+int hal_read_sensors(hal_sensors_t *s)
 {
     ADC_SR(ADC1) = 0;
     ADC_SR(ADC2) = 0;
     ADC_CR2(ADC1) |= ADC_CR2_JSWSTART;
     ADC_CR2(ADC2) |= ADC_CR2_JSWSTART;
-    while (!(ADC_SR(ADC1) & ADC_SR_JEOC) || !(ADC_SR(ADC2) & ADC_SR_JEOC)) {
-    }
+    if (wait_bits(ADC1 + 0x00u, ADC_SR_JEOC, ADC_SR_JEOC, ADC_WAIT_LOOPS) ||
+        wait_bits(ADC2 + 0x00u, ADC_SR_JEOC, ADC_SR_JEOC, ADC_WAIT_LOOPS))
+        return -1;
     s->hall[0] = (int32_t)ADC_JDR(ADC1, 0);
     s->hall[1] = (int32_t)ADC_JDR(ADC1, 1);
     s->isense[0] = (int32_t)ADC_JDR(ADC1, 2);
@@ -145,6 +215,7 @@ void hal_read_sensors(hal_sensors_t *s)
     uint16_t enc = (uint16_t)TIM_CNT(TIM3);
     s->speed = (int16_t)(uint16_t)(enc - enc_last); /* counts per tick, wrap-safe */
     enc_last = enc;
+    return 0;
 }
 
 static uint32_t duty_to_ccr(int16_t d)
@@ -162,7 +233,12 @@ void hal_set_duty(int16_t d0, int16_t d1)
     TIM_CCR2(TIM1) = duty_to_ccr(d1);
 }
 
-int hal_driver_fault(void) { return !(GPIO_IDR(GPIOE) & (1u << 13)); }
+/* nFAULT low now, or a break latched while the outputs were on (one that came and went between two
+ * ticks); a break latched while they were off (safe state) is forgotten when they are switched on */
+int hal_driver_fault(void)
+{
+    return !(GPIO_IDR(GPIOE) & (1u << 15)) || (outputs_enabled && (TIM_SR(TIM1) & TIM_SR_BIF));
+}
 
 void USART1_IRQHandler(void)
 {

@@ -5,14 +5,18 @@
 static void control_tick(void)
 {
     hal_sensors_t s;
-    hal_read_sensors(&s);
-    app_timer_tick(&s);
+    if (hal_read_sensors(&s) == 0) app_timer_tick(&s);
+    else app_fault_tick(CF_ADC); /* a conversion that never ended: FAULT, outputs off */
 }
+
+/* startup.c's Default_Handler (HardFault and every unexpected exception): the safe state with
+ * interrupts off; the handler then spins, the tick no longer kicks the watchdog, and the watchdog's
+ * reset boots into FAULT (watchdog) with the outputs safe all along */
+void panic_handler(void) { hal_panic(); }
 
 int main(void)
 {
-    hal_init();
-    app_init();
+    app_init(hal_init());
     hal_start_tick(control_tick);
     for (;;) {
         app_poll();

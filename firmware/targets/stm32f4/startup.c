@@ -4,6 +4,7 @@
 
 extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
 int main(void);
+void panic_handler(void); /* the target's (main.c): the outputs to the safe state */
 
 void Reset_Handler(void);
 void Default_Handler(void);
@@ -38,8 +39,10 @@ void Reset_Handler(void)
     }
 }
 
+/* HardFault and every other unexpected exception or interrupt: never leave the coils driven */
 void Default_Handler(void)
 {
+    panic_handler();
     for (;;) {
     }
 }

@@ -43,6 +43,14 @@ void fake_cpu(int op); /* 0: cpsid i, 1: cpsie i, 2: wfi */
 #define RCC_AHB1ENR REG(RCC_BASE + 0x30u)
 #define RCC_APB1ENR REG(RCC_BASE + 0x40u)
 #define RCC_APB2ENR REG(RCC_BASE + 0x44u)
+#define RCC_CSR REG(RCC_BASE + 0x74u)
+#define RCC_CSR_RMVF (1u << 24)
+#define RCC_CSR_IWDGRSTF (1u << 29)
+
+/* independent watchdog (LSI, ~32 kHz) */
+#define IWDG_KR REG(0x40003000u)
+#define IWDG_PR REG(0x40003004u)
+#define IWDG_RLR REG(0x40003008u)
 #define FLASH_ACR REG(0x40023C00u)
 
 /* GPIO ports */
@@ -103,6 +111,10 @@ void fake_cpu(int op); /* 0: cpsid i, 1: cpsie i, 2: wfi */
 #define USART_CR1_TE (1u << 3)
 #define USART_CR1_RE (1u << 2)
 #define TIM_CR1_CEN 1u
+#define TIM_SR_BIF (1u << 7)
+#define TIM_BDTR_MOE (1u << 15)
+#define TIM_BDTR_BKE (1u << 12)
+#define TIM_BDTR_BKP (1u << 13)
 #define TIM_SR_UIF 1u
 #define ADC_SR_JEOC (1u << 2)
 #define ADC_CR2_ADON 1u

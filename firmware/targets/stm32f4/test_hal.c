@@ -24,6 +24,8 @@ static struct {
 } cell[NCELL];
 static int ncell;
 static int conversions, irq_masked, wfi;
+static int hse_dead, adc_hang;                 /* injected: HSE never ready, no ADC conversion ends */
+static int iwdg_unlocked, iwdg_started, kicks; /* what the IWDG key register saw */
 static uint32_t seen_ccr[2];
 static int ev, ph_ev[2], en_ev[2]; /* when each bridge's PH pin was last written and its EN changed */
 
@@ -44,7 +46,15 @@ static uint32_t *raw(uint32_t a)
 static void model(void)
 {
     uint32_t *cr = raw(RCC_BASE + 0x00u);
-    if (*cr & (1u << 16)) *cr |= 1u << 17; /* HSE on -> ready */
+    if ((*cr & (1u << 16)) && !hse_dead) *cr |= 1u << 17; /* HSE on -> ready */
+    if (!(*cr & (1u << 16))) *cr &= ~(1u << 17);
+    uint32_t *csr = raw(RCC_BASE + 0x74u);
+    if (*csr & RCC_CSR_RMVF) *csr &= 0x00FFFFFFu; /* RMVF clears every reset flag */
+    uint32_t *kr = raw(0x40003000u);
+    if (*kr == 0x5555u) iwdg_unlocked = 1;
+    if (*kr == 0xCCCCu) iwdg_started = 1;
+    if (*kr == 0xAAAAu) kicks++;
+    *kr = 0;
     if (*cr & (1u << 24)) *cr |= 1u << 25; /* PLL on -> locked */
     uint32_t *cfgr = raw(RCC_BASE + 0x08u);
     *cfgr = (*cfgr & ~(3u << 2)) | ((*cfgr & 3u) << 2); /* SWS follows SW */
@@ -53,7 +63,7 @@ static void model(void)
         uint32_t *cr2 = raw(adcs[k] + 0x08u);
         if (*cr2 & ADC_CR2_JSWSTART) {
             *cr2 &= ~ADC_CR2_JSWSTART;
-            *raw(adcs[k] + 0x00u) |= ADC_SR_JEOC;
+            if (!adc_hang) *raw(adcs[k] + 0x00u) |= ADC_SR_JEOC;
             conversions++;
         }
     }
@@ -67,6 +77,20 @@ static void model(void)
     }
     *odr = (*odr | (*bsrr & 0xFFFFu)) & ~(*bsrr >> 16); /* BSRR: set, then reset bits */
     *bsrr = 0;
+    /* TIM1 break: nFAULT (PE15) low with BKE clears MOE (and keeps it clear) and latches BIF */
+    uint32_t *bdtr = raw(TIM1 + 0x44u);
+    if ((*bdtr & TIM_BDTR_BKE) && !(*raw(GPIOE + 0x10u) & (1u << 15))) {
+        *bdtr &= ~TIM_BDTR_MOE;
+        *raw(TIM1 + 0x10u) |= TIM_SR_BIF;
+    }
+}
+
+/* the safe state on the pins: both compares zero, MOE clear, nSLEEP low */
+static int safe_state(void)
+{
+    (void)GPIO_ODR(GPIOE);
+    return TIM_CCR1(TIM1) == 0 && TIM_CCR2(TIM1) == 0 && !(TIM_BDTR(TIM1) & TIM_BDTR_MOE) &&
+           !(GPIO_ODR(GPIOE) & (1u << 12));
 }
 
 volatile void *fake_reg(uint32_t addr)
@@ -157,9 +181,9 @@ static int upload(uint8_t chain, const int32_t *v, int n)
 /* ---- one control tick through TIM2's interrupt, with these ADC codes and encoder count ---- */
 static void control_tick(void)
 {
-    hal_sensors_t s;
-    hal_read_sensors(&s);
-    app_timer_tick(&s);
+    hal_sensors_t s; /* as stm32f4/main.c's */
+    if (hal_read_sensors(&s) == 0) app_timer_tick(&s);
+    else app_fault_tick(CF_ADC);
 }
 
 static void set_adc(uint32_t hall0, uint32_t torque_code, uint16_t enc)
@@ -196,9 +220,11 @@ static const int32_t PAPER_A[38] = {12,     410,   70395, 11, 0,  651, 25876, 87
 
 int main(void)
 {
-    GPIO_IDR(GPIOE) = 1u << 13; /* nFAULT high: the drivers are fine */
+    GPIO_IDR(GPIOE) = 1u << 15; /* nFAULT high: the drivers are fine */
     TIM_CNT(TIM3) = 1000;
-    hal_init();
+    CHECK(hal_init() == HAL_BOOT_OK);
+    /* the bridges boot in the safe state; the break input is armed, active low */
+    CHECK(safe_state() && (TIM_BDTR(TIM1) & TIM_BDTR_BKE) && !(TIM_BDTR(TIM1) & TIM_BDTR_BKP));
 
     /* clocks: HSE, PLL 8 MHz / 8 * 336 / 2 = 168 MHz (48 MHz USB), APB1 /4, APB2 /2, 5 wait states */
     uint32_t pll = RCC_PLLCFGR;
@@ -208,13 +234,15 @@ int main(void)
     CHECK((FLASH_ACR & 7u) == 5);
     CHECK((RCC_AHB1ENR & 0x13u) == 0x13u && (RCC_APB1ENR & 3u) == 3u && (RCC_APB2ENR & 0x311u) == 0x311u);
 
-    /* pins: PE9/PE11 TIM1 CH1/CH2 (AF1), PE8/PE10 PH and PE12 nSLEEP outputs, PE13 nFAULT input with
-     * pull-up, nSLEEP high; PA0/1/4/5/6 analog; PB4/PB5 TIM3 (AF2); PA9/PA10 USART1 (AF7) */
+    /* pins: PE9/PE11 TIM1 CH1/CH2 (AF1), PE8/PE10 PH and PE12 nSLEEP outputs, PE15 nFAULT as
+     * TIM1_BKIN (AF1) with pull-up, nSLEEP low (asleep until the first tick outside FAULT);
+     * PA0/1/4/5/6 analog; PB4/PB5 TIM3 (AF2); PA9/PA10 USART1 (AF7) */
     uint32_t me = GPIO_MODER(GPIOE), ma = GPIO_MODER(GPIOA), mb = GPIO_MODER(GPIOB);
     CHECK(field(me, 18, 2) == 2 && field(me, 22, 2) == 2 && field(GPIO_AFRH(GPIOE), 4, 4) == 1 &&
           field(GPIO_AFRH(GPIOE), 12, 4) == 1);
-    CHECK(field(me, 16, 2) == 1 && field(me, 20, 2) == 1 && field(me, 24, 2) == 1 && field(me, 26, 2) == 0);
-    CHECK(field(GPIO_PUPDR(GPIOE), 26, 2) == 1 && (GPIO_ODR(GPIOE) & (1u << 12)));
+    CHECK(field(me, 16, 2) == 1 && field(me, 20, 2) == 1 && field(me, 24, 2) == 1 && field(me, 30, 2) == 2 &&
+          field(GPIO_AFRH(GPIOE), 28, 4) == 1);
+    CHECK(field(GPIO_PUPDR(GPIOE), 30, 2) == 1 && !(GPIO_ODR(GPIOE) & (1u << 12)));
     CHECK(field(ma, 0, 2) == 3 && field(ma, 2, 2) == 3 && field(ma, 8, 2) == 3 && field(ma, 10, 2) == 3 &&
           field(ma, 12, 2) == 3 && field(ma, 4, 2) == 0);
     CHECK(field(mb, 8, 2) == 2 && field(mb, 10, 2) == 2 && field(GPIO_AFRL(GPIOB), 16, 4) == 2 &&
@@ -227,7 +255,7 @@ int main(void)
     CHECK(168000000u / (TIM_PSC(TIM1) + 1u) / (TIM_ARR(TIM1) + 1u) == 20000u);
     CHECK(field(TIM_CCMR1(TIM1), 4, 3) == 6 && field(TIM_CCMR1(TIM1), 3, 1) == 1 && field(TIM_CCMR1(TIM1), 12, 3) == 6 &&
           field(TIM_CCMR1(TIM1), 11, 1) == 1 && field(TIM_CCMR1(TIM1), 0, 2) == 0 && field(TIM_CCMR1(TIM1), 8, 2) == 0);
-    CHECK((TIM_CCER(TIM1) & 0x11u) == 0x11u && (TIM_BDTR(TIM1) & (1u << 15)) && (TIM_CR1(TIM1) & TIM_CR1_CEN));
+    CHECK((TIM_CCER(TIM1) & 0x11u) == 0x11u && (TIM_CR1(TIM1) & TIM_CR1_CEN));
     /* TIM3: encoder mode 3 (both edges), CH1/CH2 on TI1/TI2, full 16-bit range */
     CHECK(TIM_SMCR(TIM3) == 3u && field(TIM_CCMR1(TIM3), 0, 2) == 1 && field(TIM_CCMR1(TIM3), 8, 2) == 1 &&
           TIM_ARR(TIM3) == 0xFFFFu && (TIM_CR1(TIM3) & TIM_CR1_CEN));
@@ -244,7 +272,10 @@ int main(void)
     CHECK((NVIC_ISER(1) & (1u << 5)) && NVIC_IPR8(IRQ_USART1) == 0x40u);
     CHECK((DEMCR & (1u << 24)) && (DWT_CTRL & 1u));
 
-    /* duties: +-32767 = +-100 % of ARR + 1 on EN, the sign on PH, PH written before EN */
+    /* outputs on: MOE and nSLEEP; duties: +-32767 = +-100 % of ARR + 1 on EN, the sign on PH, PH
+     * written before EN */
+    hal_outputs_on();
+    CHECK((TIM_BDTR(TIM1) & TIM_BDTR_MOE) && (GPIO_ODR(GPIOE) & (1u << 12)));
     hal_set_duty(16384, -32767);
     (void)GPIO_ODR(GPIOE);
     CHECK(ph_first());
@@ -273,16 +304,26 @@ int main(void)
      * stale count would read as an over-speed) */
     TIM_CNT(TIM3) = 1000, hal_read_sensors(&s);
     CHECK(!hal_driver_fault());
+    /* nFAULT low: the break clears MOE in hardware before any software runs, and stays latched (BIF)
+     * after the pin is released, until the outputs are switched on again */
     GPIO_IDR(GPIOE) = 0;
+    CHECK(hal_driver_fault() && !(TIM_BDTR(TIM1) & TIM_BDTR_MOE));
+    GPIO_IDR(GPIOE) = 1u << 15;
     CHECK(hal_driver_fault());
-    GPIO_IDR(GPIOE) = 1u << 13;
+    hal_safe_state();
+    CHECK(safe_state());
+    hal_outputs_on();
+    CHECK(!hal_driver_fault() && (TIM_BDTR(TIM1) & TIM_BDTR_MOE));
+    hal_safe_state();
     CHECK(!irq_masked);
 
     /* the control tick: TIM2 at 84 MHz / (PSC + 1) / (ARR + 1) = 1 kHz, update interrupt at the
      * highest priority (IRQ 28) */
-    app_init();
+    app_init(HAL_BOOT_OK);
     mp_rx_init(&host_rx, 1);
     hal_start_tick(control_tick);
+    /* the watchdog: unlocked, LSI / 4 with reload 39 (5 ms at 32 kHz), started */
+    CHECK(iwdg_unlocked && iwdg_started && IWDG_PR == 0u && IWDG_RLR == 39u);
     CHECK(84000000u / (TIM_PSC(TIM2) + 1u) / (TIM_ARR(TIM2) + 1u) == 1000u);
     CHECK((TIM_DIER(TIM2) & 1u) && (TIM_CR1(TIM2) & TIM_CR1_CEN) && (NVIC_ISER(0) & (1u << 28)) &&
           NVIC_IPR8(IRQ_TIM2) == 0);
@@ -296,8 +337,12 @@ int main(void)
     CHECK(upload(APP_CHAIN_CLUTCH, cl, CP_COUNT) == MP_ST_OK);
     CHECK(command(MP_CMD_SET_REF, 5 << 12) == MP_ST_OK);
     set_adc(410, 2048, 1000);
+    CHECK(safe_state());
+    int kicks0 = kicks;
     tick();
+    CHECK(kicks == kicks0 + 1); /* every completed tick kicks the watchdog */
     CHECK(app_clutch()->state == CL_DISENGAGED && bridge(0) == 0 && bridge(1) == 0);
+    CHECK((TIM_BDTR(TIM1) & TIM_BDTR_MOE) && (GPIO_ODR(GPIOE) & (1u << 12))); /* outputs on outside FAULT */
     CHECK(command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
     for (int k = 0; k < 5; k++) tick();
     /* the PI saturates at 1 A: duty 16384 = 50 %, forward, on clutch 0's bridge only */
@@ -348,10 +393,47 @@ int main(void)
     tick();
     CHECK(app_clutch()->fault == CF_DRIVER);
     tick();
-    CHECK(app_clutch()->state == CL_FAULT && bridge(0) == 0 && bridge(1) == 0);
+    CHECK(app_clutch()->state == CL_FAULT && bridge(0) == 0 && bridge(1) == 0 && safe_state());
+    GPIO_IDR(GPIOE) = 1u << 15;
+    tick();
+    CHECK(app_clutch()->state == CL_FAULT && safe_state()); /* latched until cleared */
     CHECK(!irq_masked);
     hal_idle(); /* nothing received: sleeps (WFI) with interrupts back on */
     CHECK(wfi == 1 && !irq_masked);
+
+    /* a hung ADC: the tick's wait ends, FAULT (ADC) with the outputs safe, the watchdog still kicked */
+    CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+    set_adc(410, 2048, 1060);
+    tick();
+    CHECK(app_clutch()->state == CL_ENGAGED && bridge(0) == 4200 && (TIM_BDTR(TIM1) & TIM_BDTR_MOE));
+    adc_hang = 1;
+    kicks0 = kicks;
+    tick();
+    CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_ADC && safe_state() && kicks == kicks0 + 1);
+    adc_hang = 0;
+
+    /* a crash: every fault handler's hal_panic leaves the outputs safe with interrupts off */
+    CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+    tick();
+    CHECK(bridge(0) == 4200 && !safe_state());
+    hal_panic();
+    CHECK(safe_state() && irq_masked);
+    irq_masked = 0;
+
+    /* boots: after a watchdog reset, FAULT (watchdog) and the flag cleared; an HSE that never starts
+     * leaves the board on HSI and boots into FAULT (clock) */
+    RCC_CSR = RCC_CSR_IWDGRSTF;
+    CHECK(hal_init() == HAL_BOOT_WATCHDOG && !(RCC_CSR & RCC_CSR_IWDGRSTF) && safe_state());
+    app_init(HAL_BOOT_WATCHDOG);
+    mp_rx_init(&host_rx, 1); /* the device's sequence numbers start again */
+    CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_WATCHDOG);
+    tick();
+    CHECK(safe_state() && command(MP_CMD_ENGAGE, 0) == MP_ST_STATE);
+    CHECK(hal_init() == HAL_BOOT_OK);
+    hse_dead = 1;
+    RCC_CR = 0, RCC_CFGR = 0;
+    CHECK(hal_init() == HAL_BOOT_CLOCK && field(RCC_CFGR, 0, 2) == 0 && !(RCC_CR & (1u << 16)) && safe_state());
+    hse_dead = 0;
 
     return check_summary("hal");
 }

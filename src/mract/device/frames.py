@@ -24,10 +24,11 @@ TYPE_NAMES = {PING: "PING", PARAM: "PARAM", COMMIT: "COMMIT", COMMAND: "COMMAND"
 
 # COMMAND codes
 CMD_ENGAGE, CMD_DISENGAGE, CMD_DEMAG, CMD_CLEAR_FAULT, CMD_SET_REF, CMD_STATS, CMD_STREAM, CMD_HALT, CMD_SET_AUX = range(1, 10)
+CMD_TEST_CRASH = 10  # test builds only (the QEMU image): a HardFault
 CHAINS = {"paper-a": 0, "mract": 1, "paper-c": 2, "clutch": 3, "coil": 4}
 CHAIN_INPUTS = {0: 2, 1: 2, 2: 5, 4: 2}  # words of a SAMPLE per chain id (docs/protocol.md)
 STATES = ("disengaged", "engaged", "demagnetizing", "fault")
-FAULTS = ("none", "over-speed", "collision", "over-current", "driver")
+FAULTS = ("none", "over-speed", "collision", "over-current", "driver", "watchdog", "clock", "adc", "crash")
 REJECT_KINDS = ("crc", "truncated", "malformed", "replayed")
 
 
