@@ -12,6 +12,7 @@
 /* host HAL: no hardware, replies discarded */
 int hal_init(void) { return HAL_BOOT_OK; }
 void hal_set_duty(int16_t d0, int16_t d1) { (void)d0, (void)d1; }
+void hal_set_motor_speed(int32_t w) { (void)w; }
 void hal_safe_state(void) {}
 void hal_outputs_on(void) {}
 void hal_panic(void) {}

@@ -23,6 +23,7 @@ int mp_payload_ok(uint8_t type, uint8_t len)
     case MP_OUTPUT: return len >= 14 && (len - 14) % 4 == 0 && (len - 14) / 4 <= 12;
     case MP_TELEMETRY: return len == 22;
     case MP_STATS: return len == 24;
+    case MP_ACTUATORS: return len == 20;
     default: return 0;
     }
 }

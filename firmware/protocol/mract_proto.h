@@ -19,7 +19,8 @@
 
 enum mp_type {
     MP_PING = 0x01, MP_PARAM = 0x02, MP_COMMIT = 0x03, MP_COMMAND = 0x04, MP_SAMPLE = 0x05,
-    MP_ACK = 0x81, MP_OUTPUT = 0x82, MP_TELEMETRY = 0x83, MP_STATS = 0x84
+    MP_ACK = 0x81, MP_OUTPUT = 0x82, MP_TELEMETRY = 0x83, MP_STATS = 0x84,
+    MP_ACTUATORS = 0x85 /* u32 tick, i32 motor set-point (Q15.16 rad/s), i32 i0, i1 applied (Q3.14 A), u8 over, 3 pad */
 };
 
 enum mp_command {

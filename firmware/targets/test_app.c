@@ -16,6 +16,8 @@ static int driver_fault;
 int hal_init(void) { return HAL_BOOT_OK; }
 static int outputs_on, safe_calls;
 void hal_set_duty(int16_t d0, int16_t d1) { duty[0] = d0, duty[1] = d1; }
+static int32_t motor_sp;
+void hal_set_motor_speed(int32_t w) { motor_sp = w; }
 void hal_safe_state(void) { duty[0] = duty[1] = 0, outputs_on = 0, safe_calls++; }
 void hal_outputs_on(void) { outputs_on = 1; }
 void hal_panic(void) { hal_safe_state(); }
@@ -81,6 +83,11 @@ int chain_inputs(const hal_sensors_t *s, const int32_t i_meas[2], int32_t ref, i
     (void)i_meas, (void)aux;
     in[0] = s->hall[0], in[1] = ref;
     return 2;
+}
+int chain_motor(int32_t *m, int *over, int32_t *i_brake)
+{
+    (void)m, (void)over, (void)i_brake;
+    return 0; /* the test chain commands no motor (the paper-c reaction: tests/firmware_targets) */
 }
 static hal_sensors_t next_sensors; /* what the test's SAMPLE stands for */
 void chain_sensors(const int32_t *in, int n, hal_sensors_t *s)

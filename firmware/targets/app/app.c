@@ -41,6 +41,9 @@ static struct {
     int32_t out[CHAIN_MAX_OUT];
     int n_out;
     uint32_t insns;
+    int has_motor, over;  /* a chain that commands the motor ran; its energy reaction was on */
+    int32_t motor;        /* the motor set-point applied, Q15.16 rad/s */
+    int32_t i_applied[2]; /* the clutch current commands applied, Q3.14 A */
 } last;
 
 static void send(uint8_t type, const uint8_t *payload, uint8_t len)
@@ -90,6 +93,19 @@ static void send_output(void)
     mp_put_u32(p + 10, last.insns);
     for (int k = 0; k < last.n_out; k++) mp_put_u32(p + 14 + 4 * k, (uint32_t)last.out[k]);
     send(MP_OUTPUT, p, (uint8_t)(14 + 4 * last.n_out));
+}
+
+/* lock-step: the motor set-point and clutch currents this tick applied (the QEMU build's telemetry
+ * channel for what the STM32 drives on its pins) */
+static void send_actuators(void)
+{
+    uint8_t p[20] = {0};
+    mp_put_u32(p, tick_count);
+    mp_put_u32(p + 4, (uint32_t)last.motor);
+    mp_put_u32(p + 8, (uint32_t)last.i_applied[0]);
+    mp_put_u32(p + 12, (uint32_t)last.i_applied[1]);
+    p[16] = (uint8_t)last.over;
+    send(MP_ACTUATORS, p, 20);
 }
 
 /* tick context: leave this tick's TELEMETRY payload for the main loop */
@@ -145,16 +161,19 @@ static void apply_outputs(void)
 {
     if (clutch.state == CL_FAULT) {
         last.duty[0] = last.duty[1] = 0;
+        last.motor = 0;
         hal_safe_state();
         return;
     }
     hal_outputs_on();
     hal_set_duty(last.duty[0], last.duty[1]);
+    if (last.has_motor) hal_set_motor_speed(last.motor);
 }
 
 void app_fault_tick(uint8_t fault)
 {
     last.n_out = 0;
+    last.i_applied[0] = last.i_applied[1] = 0;
     last.insns = 0;
     clutch_force_fault(&clutch, fault);
     apply_outputs();
@@ -167,11 +186,29 @@ void app_panic_report(uint8_t fault)
     send_stats();
 }
 
+/* The energy limit, acted on (paper C, docs/firmware.md "Energy limit"): the chain's eq. 15 motor
+ * command goes to the motor's speed set-point while engaged (0 otherwise: the safe state stops the
+ * motor), and while E_k > lambda_max (`over`) both clutches brake: both current commands go to the
+ * block's i_max (the coil feedforward duty, not the chain's coil loops). With the joint faster than
+ * both clutch inputs, both clutch torques oppose the motion. */
+static void energy_reaction(int ran, int32_t i_ctrl[2], int *has_duty)
+{
+    int32_t motor = 0, i_brake = 0;
+    int over = 0;
+    last.has_motor = chain_motor(&motor, &over, &i_brake);
+    last.over = ran && last.has_motor && over;
+    last.motor = ran ? motor : 0;
+    if (last.over) {
+        i_ctrl[0] = i_ctrl[1] = i_brake;
+        *has_duty = 0;
+    }
+}
+
 void app_tick(const hal_sensors_t *s, const int32_t *in)
 {
     int32_t i_ctrl[2] = {0, 0}, i_out[2];
     int16_t duty[2] = {0, 0};
-    int has_duty = 0;
+    int has_duty = 0, ran = 0;
     last.s = *s;
     last.n_out = 0;
     last.insns = 0;
@@ -179,8 +216,13 @@ void app_tick(const hal_sensors_t *s, const int32_t *in)
         uint32_t t0 = hal_counter();
         last.n_out = chain_step(in, last.out, i_ctrl, duty, &has_duty);
         last.insns = hal_counter() - t0;
+        ran = 1;
     }
+    energy_reaction(ran, i_ctrl, &has_duty);
     clutch_step(&clutch, s, hal_driver_fault(), i_ctrl, i_out);
+    if (clutch.state != CL_ENGAGED) last.motor = 0, last.over = 0;
+    last.i_applied[0] = i_out[0];
+    last.i_applied[1] = i_out[1];
     /* the chain's own coil loop drives the bridges while it is in charge; otherwise (demagnetizing,
      * or a chain without one) the coil's feedforward of the applied commands */
     for (int k = 0; k < 2; k++)
@@ -312,6 +354,7 @@ static void on_sample(const mp_frame_t *f)
     /* the IPROPI readings are not part of a chain's inputs: a neutral reading for the checks */
     s.isense[0] = s.isense[1] = clutch.par.p[CP_ISENSE_ZERO];
     app_tick(&s, in);
+    if (last.has_motor) send_actuators(); /* before OUTPUT: the host has it when OUTPUT arrives */
     send_output();
 }
 

@@ -19,6 +19,7 @@ static union {
     mract_fx_coil coil;
 } inst;
 static int32_t q_count; /* paper-c: the encoder's multi-turn count, summed from the per-tick counts */
+static int32_t last_motor, last_over; /* paper-c: the last step's motor_cmd and over */
 
 void chain_init(void)
 {
@@ -84,6 +85,7 @@ int chain_active(void) { return active; }
 
 void chain_reset(void)
 {
+    last_motor = last_over = 0;
     if (active == CHAIN_PAPER_A) mract_fx_paper_a_reset(&inst.a);
     if (active == CHAIN_MRACT) mract_fx_mract_reset(&inst.m);
     if (active == CHAIN_PAPER_C) mract_fx_paper_c_reset(&inst.c);
@@ -172,10 +174,21 @@ int chain_step(const int32_t *in, int32_t *out, int32_t i_cmd[2], int16_t duty[2
     const int32_t v[CHAIN_MAX_OUT] = {o.vel, o.torque, o.i_ref[0], o.i_ref[1], o.duty[0], o.duty[1], o.motor_cmd,
                                       o.e_k, o.over, inst.c.integ, inst.c.coil[0].ci, inst.c.coil[1].ci};
     memcpy(out, v, sizeof v);
+    last_motor = o.motor_cmd;
+    last_over = o.over;
     i_cmd[0] = o.i_ref[0];
     i_cmd[1] = o.i_ref[1];
     duty[0] = duty_q15(o.duty[0]);
     duty[1] = duty_q15(o.duty[1]);
     *has_duty = 1;
     return CHAIN_MAX_OUT;
+}
+
+int chain_motor(int32_t *motor_q16, int *over, int32_t *i_brake)
+{
+    if (active != CHAIN_PAPER_C) return 0;
+    *motor_q16 = last_motor;
+    *over = last_over != 0;
+    *i_brake = inst.c.p.i_max;
+    return 1;
 }

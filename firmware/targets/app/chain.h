@@ -48,4 +48,9 @@ void chain_sensors(const int32_t *in, int n, hal_sensors_t *s);
  * *has_duty = 1 then. */
 int chain_step(const int32_t *in, int32_t *out, int32_t i_cmd[2], int16_t duty[2], int *has_duty);
 
+/* Chains that command the motor (paper-c): 1, and the last step's eq. 15 motor command (Q15.16 rad/s),
+ * its energy flag `over` (E_k > lambda_max) and the block's current limit i_max (Q3.14 A), the
+ * braking current of the energy reaction (app.c); 0 for the other chains. */
+int chain_motor(int32_t *motor_q16, int *over, int32_t *i_brake);
+
 #endif

@@ -36,6 +36,11 @@ void hal_outputs_on(void);
 void hal_panic(void);
 /* signed H-bridge duties, +-32767 = +-100 %: sign -> DRV8874 PH pin, magnitude -> EN PWM */
 void hal_set_duty(int16_t d0, int16_t d1);
+/* The motor's speed set-point, Q15.16 rad/s (paper C eq. 15's motor command): the STM32's BLDC
+ * driver input (TIM4 CH1 PWM set value on PD12 and an enable on PD13, stm32f4/hal_stm32f4.c); the
+ * QEMU build keeps it and the application reports it in the ACTUATORS frame. The safe state sets 0
+ * and disables the driver. */
+void hal_set_motor_speed(int32_t w_q16);
 /* 1 while the H-bridge driver reports a fault (DRV8874 nFAULT low) */
 int hal_driver_fault(void);
 /* next received byte, or -1 when none is waiting */

@@ -11,6 +11,7 @@
 #include "stm32f4_regs.h"
 
 static int16_t duty[2];
+static int32_t motor_q16; /* the motor set-point (reported by the application in ACTUATORS) */
 static volatile int outputs_on = 0; /* the safe state's stand-in: QEMU has no TIM1 or bridge pins */
 static volatile uint8_t rx_buf[256];
 static volatile uint8_t rx_head, rx_tail; /* uint8_t indices wrap with the 256-byte buffer */
@@ -30,10 +31,13 @@ int hal_init(void)
 void hal_safe_state(void)
 {
     duty[0] = duty[1] = 0;
+    motor_q16 = 0;
     outputs_on = 0;
 }
 
 void hal_outputs_on(void) { outputs_on = 1; }
+
+void hal_set_motor_speed(int32_t w_q16) { motor_q16 = outputs_on ? w_q16 : 0; }
 
 void hal_panic(void)
 {

@@ -6,6 +6,9 @@
  *   PA6      ADC2 IN6       torque sensor amplifier   PE12      GPIO out      nSLEEP (high: awake)
  *   PB4/PB5  TIM3 CH1/CH2   encoder (slip speed)      PE15      TIM1_BKIN     nFAULT (low: fault; both
  *   PA9/PA10 USART1 TX/RX   bench protocol, 921600 Bd                          drivers' open drains)
+ *   PD12     TIM4 CH1       BLDC driver speed set value (PWM, 20 kHz: 10 % = -full scale, 50 % = 0,
+ *                           90 % = +full scale, MOTOR_FULL_SCALE_Q16)
+ *   PD13     GPIO out       BLDC driver enable (high: enabled)
  * TIM2 raises the 1 kHz control interrupt (main.c). Clock: 8 MHz HSE -> PLL 168 MHz, APB1 42 MHz,
  * APB2 84 MHz (timers at 84 / 168 MHz).
  *
@@ -21,6 +24,8 @@
 #include "stm32f4_regs.h"
 
 #define PWM_ARR 8399u /* 168 MHz / 20 kHz - 1 */
+#define MOTOR_ARR 4199u /* TIM4: 84 MHz / 20 kHz - 1 */
+#define MOTOR_FULL_SCALE_Q16 (20 << 16) /* 20 rad/s at the motor shaft = the set value's 90 % (board choice) */
 #define TX_SIZE 512u
 
 static volatile uint8_t rx_buf[256];
@@ -81,6 +86,18 @@ void hal_safe_state(void)
     TIM_CCR2(TIM1) = 0;
     TIM_BDTR(TIM1) &= ~TIM_BDTR_MOE;
     GPIO_BSRR(GPIOE) = 1u << (12 + 16); /* nSLEEP low */
+    TIM_CCR1(TIM4) = 0;                 /* no set value (0 %: outside 10..90 %, the driver stops) */
+    GPIO_BSRR(GPIOD) = 1u << (13 + 16); /* BLDC driver disabled */
+}
+
+void hal_set_motor_speed(int32_t w_q16)
+{
+    if (!outputs_enabled) return;
+    int64_t w = w_q16 > MOTOR_FULL_SCALE_Q16 ? MOTOR_FULL_SCALE_Q16 : w_q16 < -MOTOR_FULL_SCALE_Q16 ? -MOTOR_FULL_SCALE_Q16 : w_q16;
+    /* 50 % + 40 % w / full scale, of ARR + 1 */
+    int64_t c = (int64_t)(MOTOR_ARR + 1u) / 2 + (w * (int64_t)(MOTOR_ARR + 1u) * 2 / 5) / MOTOR_FULL_SCALE_Q16;
+    TIM_CCR1(TIM4) = (uint32_t)c;
+    GPIO_BSRR(GPIOD) = 1u << 13;
 }
 
 void hal_outputs_on(void)
@@ -105,8 +122,8 @@ int hal_init(void)
     int boot = (RCC_CSR & RCC_CSR_IWDGRSTF) ? HAL_BOOT_WATCHDOG : HAL_BOOT_OK;
     RCC_CSR |= RCC_CSR_RMVF; /* clear the reset flags for the next boot */
     if (clock_init() != 0 && boot == HAL_BOOT_OK) boot = HAL_BOOT_CLOCK;
-    RCC_AHB1ENR |= (1u << 0) | (1u << 1) | (1u << 4); /* GPIOA, GPIOB, GPIOE */
-    RCC_APB1ENR |= (1u << 0) | (1u << 1);             /* TIM2, TIM3 */
+    RCC_AHB1ENR |= (1u << 0) | (1u << 1) | (1u << 3) | (1u << 4); /* GPIOA, GPIOB, GPIOD, GPIOE */
+    RCC_APB1ENR |= (1u << 0) | (1u << 1) | (1u << 2);             /* TIM2, TIM3, TIM4 */
     RCC_APB2ENR |= (1u << 0) | (1u << 4) | (1u << 8) | (1u << 9); /* TIM1, USART1, ADC1, ADC2 */
 
     /* analog inputs */
@@ -142,6 +159,18 @@ int hal_init(void)
     TIM_BDTR(TIM1) = TIM_BDTR_BKE;
     TIM_EGR(TIM1) = 1u;
     TIM_CR1(TIM1) = TIM_CR1_CEN;
+
+    /* the BLDC driver: set value on TIM4 CH1 (PD12, AF2), PWM mode 1 with preload; enable PD13 low */
+    GPIO_BSRR(GPIOD) = 1u << (13 + 16);
+    gpio_mode(GPIOD, 13, 1u, 0);
+    gpio_mode(GPIOD, 12, 2u, 2u);
+    TIM_PSC(TIM4) = 0;
+    TIM_ARR(TIM4) = MOTOR_ARR;
+    TIM_CCR1(TIM4) = 0;
+    TIM_CCMR1(TIM4) = (6u << 4) | (1u << 3);
+    TIM_CCER(TIM4) = 1u;
+    TIM_EGR(TIM4) = 1u;
+    TIM_CR1(TIM4) = TIM_CR1_CEN;
 
     /* encoder on TIM3 CH1/CH2 (AF2), both edges */
     gpio_mode(GPIOB, 4, 2u, 2u);

@@ -56,6 +56,7 @@ void fake_cpu(int op); /* 0: cpsid i, 1: cpsie i, 2: wfi */
 /* GPIO ports */
 #define GPIOA 0x40020000u
 #define GPIOB 0x40020400u
+#define GPIOD 0x40020C00u
 #define GPIOE 0x40021000u
 #define GPIO_MODER(p) REG((p) + 0x00u)
 #define GPIO_OSPEEDR(p) REG((p) + 0x08u)
@@ -70,6 +71,7 @@ void fake_cpu(int op); /* 0: cpsid i, 1: cpsie i, 2: wfi */
 #define TIM1 0x40010000u
 #define TIM2 0x40000000u
 #define TIM3 0x40000400u
+#define TIM4 0x40000800u /* the motor's speed set-point PWM */
 #define TIM_CR1(t) REG((t) + 0x00u)
 #define TIM_SMCR(t) REG((t) + 0x08u)
 #define TIM_DIER(t) REG((t) + 0x0Cu)

@@ -77,6 +77,9 @@ static void model(void)
     }
     *odr = (*odr | (*bsrr & 0xFFFFu)) & ~(*bsrr >> 16); /* BSRR: set, then reset bits */
     *bsrr = 0;
+    uint32_t *bsrr_d = raw(GPIOD + 0x18u), *odr_d = raw(GPIOD + 0x14u);
+    *odr_d = (*odr_d | (*bsrr_d & 0xFFFFu)) & ~(*bsrr_d >> 16);
+    *bsrr_d = 0;
     /* TIM1 break: nFAULT (PE15) low with BKE clears MOE (and keeps it clear) and latches BIF */
     uint32_t *bdtr = raw(TIM1 + 0x44u);
     if ((*bdtr & TIM_BDTR_BKE) && !(*raw(GPIOE + 0x10u) & (1u << 15))) {
@@ -285,6 +288,19 @@ int main(void)
     (void)GPIO_ODR(GPIOE);
     CHECK(ph_first());
     CHECK(TIM_CCR1(TIM1) == 25u && TIM_CCR2(TIM1) == 0u && bridge(0) == -25 && bridge(1) == 0);
+    /* the motor set-point: TIM4 CH1 at 84 MHz / 4200 = 20 kHz, 50 % + 40 % w / 20 rad/s (10 .. 90 %),
+     * the BLDC driver enabled on PD13; the safe state: no set value, disabled */
+    CHECK(84000000u / (TIM_ARR(TIM4) + 1u) == 20000u && field(TIM_CCMR1(TIM4), 4, 3) == 6 && (TIM_CCER(TIM4) & 1u));
+    CHECK(field(GPIO_MODER(GPIOD), 24, 2) == 2 && field(GPIO_AFRH(GPIOD), 16, 4) == 2 && field(GPIO_MODER(GPIOD), 26, 2) == 1);
+    hal_set_motor_speed(0);
+    (void)GPIO_ODR(GPIOD);
+    CHECK(TIM_CCR1(TIM4) == 2100u && (GPIO_ODR(GPIOD) & (1u << 13)));
+    hal_set_motor_speed(20 << 16);
+    CHECK(TIM_CCR1(TIM4) == 3780u);
+    hal_set_motor_speed(-(100 << 16)); /* beyond full scale: clamped */
+    CHECK(TIM_CCR1(TIM4) == 420u);
+    hal_set_motor_speed(5 << 16);
+    CHECK(TIM_CCR1(TIM4) == 2520u);
 
     /* sensors: one injected conversion on each ADC, results from JDR1..4 / JDR1; the torque
      * amplifier is bipolar about mid-scale; the encoder difference wraps */
@@ -315,6 +331,10 @@ int main(void)
     hal_outputs_on();
     CHECK(!hal_driver_fault() && (TIM_BDTR(TIM1) & TIM_BDTR_MOE));
     hal_safe_state();
+    (void)GPIO_ODR(GPIOD);
+    CHECK(TIM_CCR1(TIM4) == 0u && !(GPIO_ODR(GPIOD) & (1u << 13)));
+    hal_set_motor_speed(5 << 16); /* ignored in the safe state */
+    CHECK(TIM_CCR1(TIM4) == 0u);
     CHECK(!irq_masked);
 
     /* the control tick: TIM2 at 84 MHz / (PSC + 1) / (ARR + 1) = 1 kHz, update interrupt at the

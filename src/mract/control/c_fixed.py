@@ -335,9 +335,13 @@ class PaperCController:
     computes) and the eq. 15-limited motor speed. `log` keeps every tick's inputs and outputs.
     """
 
-    def __init__(self, gains, velocity_reference, motor_req_rad_s: float, backend: str = "python"):
+    def __init__(self, gains, velocity_reference, motor_req_rad_s: float, backend: str = "python",
+                 energy_reaction: bool = False):
+        """energy_reaction: apply the firmware's reaction to `over` (both clutches braking at i_max,
+        firmware/targets/app/app.c) on the host too; off, the chain's own allocation is applied (paper C)."""
         from mract.control.fixed_point import PaperCFx, paper_c_from_gains
 
+        self.energy_reaction = energy_reaction
         if backend not in BACKENDS:
             raise InputError("paper-c backend", backend, "one of " + ", ".join(BACKENDS))
         self.gains = gains
@@ -361,12 +365,15 @@ class PaperCController:
         return (int(round(meas[M_Q] / self.res)), to_q(float(self.vref(np.array([t]))[0]), W16, 32),
                 to_q(meas[M_I0], I_FRAC, 32), to_q(meas[M_I1], I_FRAC, 32), to_q(self.motor_req, W16, 32))
 
-    @staticmethod
-    def command(out) -> tuple[float, float, float]:
-        """The plant's command from the chain's outputs: both current references (A), motor rpm."""
+    def command(self, out) -> tuple[float, float, float]:
+        """The plant's command from the chain's outputs: both current references (A) and the eq. 15
+        motor command (rpm). With `energy_reaction` (as the firmware's app.c applies them), while
+        `over` (E_k > lambda_max) both clutches brake at i_max."""
         from mract.control.fixed_point import W16
 
-        return out[2] * 2.0 ** -I_FRAC, out[3] * 2.0 ** -I_FRAC, out[6] * 2.0 ** -W16 * 60.0 / (2.0 * math.pi)
+        brake = self.energy_reaction and out[8]
+        i0, i1 = (self.params.i_max, self.params.i_max) if brake else (out[2], out[3])
+        return i0 * 2.0 ** -I_FRAC, i1 * 2.0 ** -I_FRAC, out[6] * 2.0 ** -W16 * 60.0 / (2.0 * math.pi)
 
     def step(self, t, meas):
         ins = self.inputs(t, meas)

@@ -38,6 +38,7 @@ class DeviceBench:
         self.seq = 0
         self.pending: list[F.Frame] = []
         self.telemetry_frames: list[dict] = []
+        self.actuators: dict | None = None  # the last ACTUATORS frame (lock-step, paper-c)
 
     # ---------------------------------------------------------------------------------------------
     # framing
@@ -61,6 +62,8 @@ class DeviceBench:
                 f = self.pending.pop(0)
                 if f.type == F.TELEMETRY:
                     self.telemetry_frames.append(F.parse_telemetry(f.payload))
+                elif f.type == F.ACTUATORS:
+                    self.actuators = F.parse_actuators(f.payload)
                 elif f.type in wanted:
                     return f
             left = deadline - time.monotonic()

@@ -13,6 +13,7 @@ encoder count, velocity reference, both coil currents and the motor request; OUT
 from __future__ import annotations
 
 import ctypes
+import math
 from contextlib import contextmanager
 
 from mract.control.c_fixed import CFixedMract, CFixedPaperA, PaperCController, mract_block
@@ -126,6 +127,7 @@ class DevicePaperC(PaperCController):
         self.device = device
         self.tick = 0
         self.records: list[tuple] = []  # (tick, state, fault, duty0, duty1, insns, *outputs)
+        self.applied: list[tuple] = []  # ACTUATORS per tick: (motor Q15.16 rad/s, i0, i1 Q3.14 A, over)
         self._words, self._clutch, self.progress = words, clutch, progress
         super().__init__(gains, velocity_reference, motor_req_rad_s, backend="python")
 
@@ -138,18 +140,28 @@ class DevicePaperC(PaperCController):
         d.upload(F.CHAINS["paper-c"], self._words if self._words is not None else block_words(self.params))
         d.command(F.CMD_ENGAGE)
         self.records.clear()
+        self.applied.clear()
 
     def step(self, t, meas):
+        """One lock-step tick; the plant gets what the firmware applied (its ACTUATORS frame: the
+        motor speed set-point and both clutch currents, the energy reaction included), not a host-side
+        reading of the chain's outputs."""
         ins = self.inputs(t, meas)
+        self.device.actuators = None
         out = self.device.step(self.tick, list(ins))
         self.tick += 1
         if out.state != 1 or len(out.outputs) < 7:
             raise DeviceError(f"device left the engaged state: {F.STATES[out.state]}, fault {F.FAULTS[out.fault]}")
         self.log.append((ins, tuple(out.outputs)))
         self.records.append((self.tick, out.state, out.fault, *out.duty, out.step_insns, *out.outputs))
+        a = self.device.actuators
+        if a is None or a["tick"] != out.tick:
+            raise DeviceError(f"no ACTUATORS frame for tick {out.tick}: the firmware must report what it applies")
+        self.applied.append((a["motor_q16"], *a["i_q14"], a["over"]))
         if self.progress is not None:
             self.progress(len(self.records))
-        return self.command(out.outputs)
+        return (a["i_q14"][0] * 2.0 ** -I_FRAC, a["i_q14"][1] * 2.0 ** -I_FRAC,
+                a["motor_q16"] * 2.0 ** -16 * 60.0 / (2.0 * math.pi))
 
 
 ON_DEVICE = {"paper-a": DeviceController, "mract": DeviceMract}

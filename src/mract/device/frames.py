@@ -18,9 +18,9 @@ MAX_BODY = MAX_PAYLOAD + 6
 
 # message types
 PING, PARAM, COMMIT, COMMAND, SAMPLE = 0x01, 0x02, 0x03, 0x04, 0x05
-ACK, OUTPUT, TELEMETRY, STATS = 0x81, 0x82, 0x83, 0x84
+ACK, OUTPUT, TELEMETRY, STATS, ACTUATORS = 0x81, 0x82, 0x83, 0x84, 0x85
 TYPE_NAMES = {PING: "PING", PARAM: "PARAM", COMMIT: "COMMIT", COMMAND: "COMMAND", SAMPLE: "SAMPLE",
-              ACK: "ACK", OUTPUT: "OUTPUT", TELEMETRY: "TELEMETRY", STATS: "STATS"}
+              ACK: "ACK", OUTPUT: "OUTPUT", TELEMETRY: "TELEMETRY", STATS: "STATS", ACTUATORS: "ACTUATORS"}
 
 # COMMAND codes
 CMD_ENGAGE, CMD_DISENGAGE, CMD_DEMAG, CMD_CLEAR_FAULT, CMD_SET_REF, CMD_STATS, CMD_STREAM, CMD_HALT, CMD_SET_AUX = range(1, 10)
@@ -52,6 +52,8 @@ def payload_ok(ftype: int, n: int) -> bool:
         return n == 22
     if ftype == STATS:
         return n == 24
+    if ftype == ACTUATORS:
+        return n == 20
     return False
 
 
@@ -207,6 +209,14 @@ def parse_stats(payload: bytes) -> dict:
     ok, crc, trunc, mal, rep, last, chain, state = struct.unpack("<5IHBB", payload)
     return {"ok": ok, "crc": crc, "truncated": trunc, "malformed": mal, "replayed": rep, "last_accepted": last,
             "chain": None if chain == 255 else chain, "state": state}
+
+
+def parse_actuators(payload: bytes) -> dict:
+    """ACTUATORS (lock-step, paper-c chain): what the application applied this tick: the motor speed
+    set-point (Q15.16 rad/s, the BLDC driver's input; eq. 15), both clutch current commands (Q3.14 A)
+    and whether the energy limit's reaction was on (`over`: both clutches braking)."""
+    tick, motor, i0, i1, over = struct.unpack("<Iiii B3x", payload)
+    return {"tick": tick, "motor_q16": motor, "i_q14": (i0, i1), "over": over}
 
 
 def parse_telemetry(payload: bytes) -> dict:

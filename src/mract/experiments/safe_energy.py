@@ -119,9 +119,19 @@ def run(config_ref: str | Path | None, out: Path, controllers=None, duration_s: 
             fix = simulate(act, duration_s, controller=pc, t_ext=disturbance, log_every=1)
         metrics.update(_versus_float(metrics, _figures(act, fix), res, fix))
         metrics["c_fixed"]["motor_limit_rpm"] = max(abs(out[6]) for _, out in pc.log) * 2.0 ** -16 / RPM
+        metrics["c_fixed"]["energy_reaction_ticks"] = int(sum(bool(out[8]) for _, out in pc.log))
         if device:
             metrics["device"] = device
             metrics["instructions_per_step"] = max(rec[5] for rec in pc.records)
+            # what the plant ran at, tick by tick, against the set-point the firmware reported applying
+            # (ACTUATORS); the host asked for the motor's full rated speed, which the firmware limits
+            applied = np.array([a[0] for a in pc.applied], dtype=float) * 2.0 ** -16 / RPM
+            plant = np.asarray(fix.motor_rpm[:applied.size], dtype=float)
+            metrics["motor_rpm_plant_equals_firmware"] = bool(
+                applied.size == len(pc.records) and np.array_equal(plant, applied))
+            metrics["motor_rpm_requested"] = act.motor.speed_limit_rpm
+            metrics["motor_rpm_plant_max"] = float(np.max(np.abs(plant)))
+            metrics["energy_reaction_ticks_device"] = int(sum(a[3] for a in pc.applied))
     log = res.log
     t, qd = log["t_s"], log["qd_rad_s"]
     energy = kinetic_energy(act.mechanics.inertia_kg_m2, qd)
@@ -166,6 +176,8 @@ def _figures(act, res) -> dict:
         "plant_step_ms": res.dt * 1e3,
         "energy_over_limit_s": float(np.sum(over) * res.dt),
         "energy_over_limit_outside_disturbance_s": float(np.sum(over & ~pushing) * res.dt),
+        # issue 18's name for the same figure: seconds with E > lambda_max outside the pushes
+        "energy_above_limit_s": float(np.sum(over & ~pushing) * res.dt),
         "max_energy_mJ": float(energy.max() * 1e3),
         "max_energy_outside_disturbance_mJ": float(energy[~pushing].max() * 1e3),
         "max_speed_outside_disturbance_deg_s": float(np.max(np.abs(qd[~pushing])) * DEG),
