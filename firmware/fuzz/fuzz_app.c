@@ -24,6 +24,8 @@ void hal_idle(void) {}
 void hal_irq_disable(void) {}
 void hal_irq_enable(void) {}
 int hal_halt(void) { return 0; }
+void hal_sample_watchdog(uint32_t ms) { (void)ms; }
+int hal_sample_expired(void) { return 0; }
 
 static const uint8_t types[] = {MP_PARAM, MP_COMMIT, MP_COMMAND, MP_SAMPLE, MP_PING};
 

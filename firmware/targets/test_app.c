@@ -1,6 +1,7 @@
 /* Host test of the application layer: the clutch state machine, the demagnetization routine, the
  * fault reactions and protocol dispatch, on a host HAL and a test chain (out = ref - hall).
  * Prints one line per failed check and "app checks: P/N passed"; exit 0 iff all pass. */
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -30,6 +31,8 @@ void hal_uart_write(const uint8_t *p, size_t n)
 uint32_t hal_counter(void) { return 0; }
 void hal_idle(void) {}
 int hal_halt(void) { return 0; }
+void hal_sample_watchdog(uint32_t ms) { (void)ms; }
+int hal_sample_expired(void) { return 0; }
 
 /* ---- the tick as an interrupt (built with APP_RACE_HOOK): app_race_hook, at the place between a
  * command's state check and its write, raises it; masked (hal_irq_disable), it stays pending until
@@ -258,8 +261,8 @@ static void set_clutch_params(void)
 {
     /* over-speed 100, collision 500 for 3 ticks, isense zero 2048 +- 1000, demag 1000 * 0.5 per
      * half-cycle of 2 ticks down to 100, demag after peaks >= 100, duty = command (16384 per A of Q3.14) */
-    const int32_t v[CP_COUNT] = {100, 500, 3, 2048, 1000, 1000, 16384, 2, 100, 100, 16384, 256};
-    for (int k = 0; k < CP_COUNT; k++) param(APP_CHAIN_CLUTCH, (uint16_t)k, v[k]);
+    const int32_t v[12] = {100, 500, 3, 2048, 1000, 1000, 16384, 2, 100, 100, 16384, 256};
+    for (int k = 0; k < 12; k++) param(APP_CHAIN_CLUTCH, (uint16_t)k, v[k]); /* the rest: defaults */
 }
 
 int main(void)
@@ -350,7 +353,7 @@ int main(void)
         hal_sensors_t s = sensors(100, 0, 0);
         s.isense[1] = 2048 + 1001;
         app_timer_tick(&s);
-        CHECK(app_clutch()->state == CL_DEMAG && app_clutch()->fault == CF_OVERCURRENT);
+        CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_OVERCURRENT && duty[0] == 0);
     }
 
     /* faults are checked in every state: demagnetizing, an over-speed is latched and the routine ends
@@ -367,9 +370,8 @@ int main(void)
         hal_sensors_t s = sensors(0, 0, 0);
         s.isense[0] = 2048 - 1001;
         app_timer_tick(&s);
-        CHECK(app_clutch()->state == CL_DEMAG && app_clutch()->fault == CF_OVERCURRENT);
-        for (int n = 0; n < 100 && app_clutch()->state == CL_DEMAG; n++) sample(sensors(0, 0, 0), 0, &i0);
-        CHECK(app_clutch()->state == CL_FAULT && command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK);
+        CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_OVERCURRENT);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK);
         driver_fault = 1;
         CHECK(sample(sensors(0, 0, 0), 0, &i0) == CL_FAULT && reply.payload[5] == CF_DRIVER && i0 == 0);
         driver_fault = 0;
@@ -377,7 +379,49 @@ int main(void)
         CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
         s.isense[0] = 2048 + 1001;
         app_timer_tick(&s);
-        CHECK(app_clutch()->state == CL_DEMAG && app_clutch()->fault == CF_OVERCURRENT);
+        CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_OVERCURRENT);
+    }
+
+    /* the sensor faults of the appended block words: each FAULT at once, outputs safe */
+    {
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK);
+        CHECK(param(APP_CHAIN_CLUTCH, CP_HALL_MIN, 50) == MP_ST_OK && param(APP_CHAIN_CLUTCH, CP_HALL_MAX, 4000) == MP_ST_OK);
+        CHECK(param(APP_CHAIN_CLUTCH, CP_HALL_STUCK_TICKS, 3) == MP_ST_OK && param(APP_CHAIN_CLUTCH, CP_ENCODER_JUMP, 40) == MP_ST_OK);
+        CHECK(commit(APP_CHAIN_CLUTCH) == MP_ST_OK);
+        CHECK(command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        CHECK(sample(sensors(100, 0, 0), 110, &i0) == CL_ENGAGED && sample(sensors(101, 0, 0), 110, &i0) == CL_ENGAGED);
+        CHECK(sample(sensors(4001, 0, 0), 110, &i0) == CL_FAULT && reply.payload[5] == CF_HALL_RANGE && i0 == 0);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        CHECK(sample(sensors(100, 0, 0), 110, &i0) == CL_ENGAGED && sample(sensors(101, 0, 0), 110, &i0) == CL_ENGAGED);
+        CHECK(sample(sensors(101, 0, 0), 110, &i0) == CL_ENGAGED); /* twice the same: still fine */
+        CHECK(sample(sensors(101, 0, 0), 110, &i0) == CL_FAULT && reply.payload[5] == CF_HALL_STUCK);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        CHECK(sample(sensors(100, 0, 30), 110, &i0) == CL_ENGAGED && sample(sensors(101, 0, -9), 110, &i0) == CL_ENGAGED);
+        CHECK(sample(sensors(102, 0, 32), 110, &i0) == CL_FAULT && reply.payload[5] == CF_ENCODER); /* 41 > 40 */
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK);
+        CHECK(param(APP_CHAIN_CLUTCH, CP_ENCODER_JUMP, 0) == MP_ST_OK && commit(APP_CHAIN_CLUTCH) == MP_ST_PARAM_BASE + 1 + CP_ENCODER_JUMP);
+        CHECK(param(APP_CHAIN_CLUTCH, CP_ENCODER_JUMP, INT32_MAX) == MP_ST_OK && param(APP_CHAIN_CLUTCH, CP_HALL_STUCK_TICKS, 0) == MP_ST_OK);
+        CHECK(param(APP_CHAIN_CLUTCH, CP_HALL_MIN, INT32_MIN) == MP_ST_OK && param(APP_CHAIN_CLUTCH, CP_HALL_MAX, INT32_MAX) == MP_ST_OK);
+        CHECK(commit(APP_CHAIN_CLUTCH) == MP_ST_OK);
+        /* a SAMPLE's extra words: the current-sense codes and the driver fault pin */
+        uint8_t p[24];
+        CHECK(command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        const int32_t w[6] = {0, 100, 110, 2048, 2048 + 1001, 0};
+        for (int k = 0; k < 6; k++) mp_put_u32(p + 4 * k, (uint32_t)w[k]);
+        next_sensors = sensors(100, 0, 0);
+        CHECK(request(MP_SAMPLE, p, 24) && reply.type == MP_OUTPUT && reply.payload[4] == CL_FAULT &&
+              reply.payload[5] == CF_OVERCURRENT);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        mp_put_u32(p + 16, 2048), mp_put_u32(p + 20, 1);
+        CHECK(request(MP_SAMPLE, p, 24) && reply.type == MP_OUTPUT && reply.payload[4] == CL_FAULT &&
+              reply.payload[5] == CF_DRIVER);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        mp_put_u32(p + 20, 0);
+        CHECK(request(MP_SAMPLE, p, 24) && reply.type == MP_OUTPUT && reply.payload[4] == CL_ENGAGED);
+        CHECK(request(MP_SAMPLE, p, 20) && reply.type == MP_ACK && reply.payload[3] == MP_ST_INDEX);
+        hal_sensors_t s = sensors(100, 0, 0);
+        s.isense[0] = 2048 + 1001;
+        app_timer_tick(&s);
     }
 
     /* explicit demagnetization only from disengaged; unknown command refused */

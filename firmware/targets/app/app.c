@@ -33,6 +33,7 @@ static volatile uint32_t telemetry_every; /* 0: no telemetry stream */
 static volatile uint8_t tele[TELE_LEN];
 static volatile uint8_t tele_ready;
 static volatile uint32_t tele_dropped; /* telemetry ticks whose payload the main loop had not yet sent */
+static int sample_driver_fault; /* lock-step: the SAMPLE's driver fault word (main loop only) */
 
 /* what the last tick did, for OUTPUT and TELEMETRY */
 static struct {
@@ -219,7 +220,7 @@ void app_tick(const hal_sensors_t *s, const int32_t *in)
         ran = 1;
     }
     energy_reaction(ran, i_ctrl, &has_duty);
-    clutch_step(&clutch, s, hal_driver_fault(), i_ctrl, i_out);
+    clutch_step(&clutch, s, hal_driver_fault() || sample_driver_fault, i_ctrl, i_out);
     if (clutch.state != CL_ENGAGED) last.motor = 0, last.over = 0;
     last.i_applied[0] = i_out[0];
     last.i_applied[1] = i_out[1];
@@ -342,18 +343,24 @@ static uint8_t on_command(const mp_frame_t *f)
 
 static void on_sample(const mp_frame_t *f)
 {
-    int n = (f->len - 4) / 4;
-    if (!APP_LOCKSTEP || (chain_active() >= 0 && n != chain_input_count(chain_active()))) {
+    int n = (f->len - 4) / 4, want = chain_active() >= 0 ? chain_input_count(chain_active()) : n;
+    int extra = n == want + APP_SAMPLE_EXTRA && chain_active() >= 0;
+    if (!APP_LOCKSTEP || (n != want && !extra)) {
         send_ack(f, APP_LOCKSTEP ? MP_ST_INDEX : MP_ST_STATE);
         return;
     }
-    int32_t in[CHAIN_MAX_IN];
+    hal_sample_watchdog((uint32_t)clutch.par.p[CP_SAMPLE_TIMEOUT_MS]);
+    int32_t in[CHAIN_MAX_IN + APP_SAMPLE_EXTRA];
     hal_sensors_t s;
     for (int k = 0; k < n; k++) in[k] = mp_get_i32(f->payload + 4 + 4 * k);
-    chain_sensors(in, n, &s);
-    /* the IPROPI readings are not part of a chain's inputs: a neutral reading for the checks */
-    s.isense[0] = s.isense[1] = clutch.par.p[CP_ISENSE_ZERO];
+    chain_sensors(in, want, &s);
+    /* the IPROPI readings are not part of a chain's inputs: a neutral reading for the checks, or the
+     * SAMPLE's extra words */
+    s.isense[0] = extra ? in[want] : clutch.par.p[CP_ISENSE_ZERO];
+    s.isense[1] = extra ? in[want + 1] : clutch.par.p[CP_ISENSE_ZERO];
+    sample_driver_fault = extra && in[want + 2] != 0;
     app_tick(&s, in);
+    sample_driver_fault = 0;
     if (last.has_motor) send_actuators(); /* before OUTPUT: the host has it when OUTPUT arrives */
     send_output();
 }
@@ -384,6 +391,10 @@ void app_poll(void)
 {
     int c;
     while ((c = hal_uart_getc()) >= 0) app_rx_byte((uint8_t)c);
+    /* lock-step: the SAMPLE stream stopped while the clutch was driven (the outputs went safe in the
+     * timer's interrupt already): latch it */
+    if (hal_sample_expired() && (clutch.state == CL_ENGAGED || clutch.state == CL_DEMAG))
+        app_fault_tick(CF_SAMPLE_LOST);
     flush_telemetry();
 }
 

@@ -9,13 +9,15 @@
 #include "mract_proto.h"
 
 /* APP_LOCKSTEP (the QEMU build): a SAMPLE frame carries one tick's chain input vector and runs one
- * control step, answered by OUTPUT. Otherwise the timer interrupt calls app_timer_tick and SAMPLE
+ * control step, answered by OUTPUT. A SAMPLE may carry APP_SAMPLE_EXTRA more words after the chain's
+ * inputs: the two current-sense ADC codes and the driver's fault pin (nonzero: nFAULT low), what the
+ * state machine checks (without them: neutral readings, no driver fault); fault injection uses them. Otherwise the timer interrupt calls app_timer_tick and SAMPLE
  * is refused (status 3). */
 #ifndef APP_LOCKSTEP
 #define APP_LOCKSTEP 0
 #endif
 
-enum { APP_CHAIN_CLUTCH = 3 }; /* PARAM/COMMIT chain id of the clutch state machine's block */
+enum { APP_CHAIN_CLUTCH = 3, APP_SAMPLE_EXTRA = 3 }; /* PARAM/COMMIT chain id of the clutch state machine's block */
 
 /* boot: hal_init's HAL_BOOT_* (a watchdog reset or a failed clock start-up latch FAULT at once) */
 void app_init(int boot);

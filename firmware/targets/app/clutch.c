@@ -8,7 +8,8 @@ static int32_t iabs(int32_t v) { return v < 0 ? (v == INT32_MIN ? INT32_MAX : -v
 void clutch_default_params(clutch_params_t *p)
 {
     /* conservative: everything beyond the 12-bit sensor range trips nothing; demag off until set */
-    static const int32_t d[CP_COUNT] = {INT32_MAX, INT32_MAX, 1, 2048, 4096, 1, 16384, 1, 1, INT32_MAX, 0, 0};
+    static const int32_t d[CP_COUNT] = {INT32_MAX, INT32_MAX, 1, 2048, 4096, 1, 16384, 1, 1, INT32_MAX, 0, 0,
+                                        INT32_MIN, INT32_MAX, 0, INT32_MAX, 0};
     for (int i = 0; i < CP_COUNT; i++) p->p[i] = d[i];
 }
 
@@ -28,6 +29,10 @@ int clutch_params_check(const clutch_params_t *p)
     if (v[CP_DEMAG_TRIGGER] < 0) return 1 + CP_DEMAG_TRIGGER;
     if (v[CP_DUTY_PER_A] < 0 || v[CP_DUTY_PER_A] > 8 * 32767) return 1 + CP_DUTY_PER_A;
     if (v[CP_ISENSE_GAIN] < 0 || v[CP_ISENSE_GAIN] > (1 << 20)) return 1 + CP_ISENSE_GAIN;
+    if (v[CP_HALL_MAX] < v[CP_HALL_MIN]) return 1 + CP_HALL_MAX;
+    if (v[CP_HALL_STUCK_TICKS] < 0 || v[CP_HALL_STUCK_TICKS] > 10000) return 1 + CP_HALL_STUCK_TICKS;
+    if (v[CP_ENCODER_JUMP] <= 0) return 1 + CP_ENCODER_JUMP;
+    if (v[CP_SAMPLE_TIMEOUT_MS] < 0 || v[CP_SAMPLE_TIMEOUT_MS] > 60000) return 1 + CP_SAMPLE_TIMEOUT_MS;
     return 0;
 }
 
@@ -115,14 +120,23 @@ static void demag_step(volatile clutch_t *c, int32_t i_out[2])
 static uint8_t check_faults(volatile clutch_t *c, const hal_sensors_t *s, int driver_fault)
 {
     const volatile int32_t *p = c->par.p;
-    /* the collision counter runs every tick, whichever fault is reported first */
+    /* the counters run every tick, whichever fault is reported first */
     c->collision_count = iabs(s->torque) > p[CP_COLLISION_TORQUE] ? c->collision_count + 1 : 0;
+    int same = c->have_last && s->hall[0] == c->hall_last;
+    c->hall_same = c->state == CL_ENGAGED && same ? c->hall_same + 1 : 1;
+    int64_t jump = c->have_last ? (int64_t)s->speed - c->speed_last : 0;
+    c->hall_last = s->hall[0];
+    c->speed_last = s->speed;
+    c->have_last = 1;
     if (driver_fault) return CF_DRIVER;
-    if (iabs(s->speed) > p[CP_OVERSPEED]) return CF_OVERSPEED;
     for (int k = 0; k < 2; k++) {
         int64_t d = (int64_t)s->isense[k] - p[CP_ISENSE_ZERO];
         if (d > p[CP_OVERCURRENT] || -d > p[CP_OVERCURRENT]) return CF_OVERCURRENT;
     }
+    if (s->hall[0] < p[CP_HALL_MIN] || s->hall[0] > p[CP_HALL_MAX]) return CF_HALL_RANGE;
+    if (p[CP_HALL_STUCK_TICKS] > 0 && c->hall_same >= p[CP_HALL_STUCK_TICKS]) return CF_HALL_STUCK;
+    if (jump > p[CP_ENCODER_JUMP] || -jump > p[CP_ENCODER_JUMP]) return CF_ENCODER;
+    if (iabs(s->speed) > p[CP_OVERSPEED]) return CF_OVERSPEED;
     if (c->collision_count >= p[CP_COLLISION_TICKS]) return CF_COLLISION;
     return CF_NONE;
 }
@@ -131,6 +145,11 @@ void clutch_step(volatile clutch_t *c, const hal_sensors_t *s, int driver_fault,
 {
     i_out[0] = i_out[1] = 0;
     uint8_t f = check_faults(c, s, driver_fault);
+    if (CLUTCH_FAULT_IS_HARD(f) && c->state != CL_FAULT) { /* FAULT at once, in every state */
+        if (c->state != CL_DEMAG || c->fault == CF_NONE || f == CF_DRIVER) c->fault = f;
+        c->state = CL_FAULT;
+        return;
+    }
     switch (c->state) {
     case CL_ENGAGED:
         if (f == CF_NONE) {
@@ -144,11 +163,6 @@ void clutch_step(volatile clutch_t *c, const hal_sensors_t *s, int driver_fault,
         break;
     case CL_DISENGAGED:
         if (f == CF_NONE) return;
-        if (f == CF_DRIVER) { /* the bridge cannot be trusted: no demagnetization */
-            c->fault = f;
-            c->state = CL_FAULT;
-            return;
-        }
         trip(c, f);
         break;
     case CL_DEMAG:
@@ -156,12 +170,6 @@ void clutch_step(volatile clutch_t *c, const hal_sensors_t *s, int driver_fault,
         if (f != CF_NONE) c->after_demag = CL_FAULT;
         break;
     default: /* CL_FAULT: the first fault stays latched, zero current */
-        return;
-    }
-    /* demagnetizing: a driver fault stops even the demagnetization (the bridge cannot be trusted) */
-    if (f == CF_DRIVER) {
-        c->fault = CF_DRIVER;
-        c->state = CL_FAULT;
         return;
     }
     demag_step(c, i_out);

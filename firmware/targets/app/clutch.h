@@ -40,13 +40,25 @@ enum clutch_fault {
     /* latched by the application (clutch_force_fault), FAULT at once with the outputs off: a reset by
      * the watchdog, a clock that did not start, an ADC conversion that did not end, a crash (reported
      * by the fault handler of a test build) */
-    CF_WATCHDOG = 5, CF_CLOCK = 6, CF_ADC = 7, CF_CRASH = 8
+    CF_WATCHDOG = 5, CF_CLOCK = 6, CF_ADC = 7, CF_CRASH = 8,
+    /* sensor faults (the block's hall_min/hall_max, hall_stuck_ticks, encoder_jump) and, in lock-step,
+     * SAMPLE frames that stopped for sample_timeout_ms */
+    CF_HALL_RANGE = 9, CF_HALL_STUCK = 10, CF_ENCODER = 11, CF_SAMPLE_LOST = 12
 };
+/* The faults that go to FAULT at once (outputs in the safe state, no demagnetization: the bridge or
+ * the readings the current depends on cannot be trusted): all but over-speed and collision, which
+ * demagnetize first (the clutch's remanent torque is what must go). */
+#define CLUTCH_FAULT_IS_HARD(f) ((f) != CF_NONE && (f) != CF_OVERSPEED && (f) != CF_COLLISION)
 
 /* parameter block (PARAM chain 3, indices in this order) */
 enum clutch_param {
     CP_OVERSPEED, CP_COLLISION_TORQUE, CP_COLLISION_TICKS, CP_ISENSE_ZERO, CP_OVERCURRENT, CP_DEMAG_AMP,
-    CP_DEMAG_DECAY_Q15, CP_DEMAG_HALF_TICKS, CP_DEMAG_MIN, CP_DEMAG_TRIGGER, CP_DUTY_PER_A, CP_ISENSE_GAIN, CP_COUNT
+    CP_DEMAG_DECAY_Q15, CP_DEMAG_HALF_TICKS, CP_DEMAG_MIN, CP_DEMAG_TRIGGER, CP_DUTY_PER_A, CP_ISENSE_GAIN,
+    /* appended (a 12-word block leaves them at their defaults, which check nothing): Hall codes
+     * outside [hall_min, hall_max]; the same Hall code on hall_stuck_ticks ticks in a row while
+     * engaged (0: off); |speed change| > encoder_jump counts/tick between two ticks; lock-step:
+     * no SAMPLE for sample_timeout_ms while engaged or demagnetizing (0: off) */
+    CP_HALL_MIN, CP_HALL_MAX, CP_HALL_STUCK_TICKS, CP_ENCODER_JUMP, CP_SAMPLE_TIMEOUT_MS, CP_COUNT
 };
 
 typedef struct {
@@ -62,6 +74,9 @@ typedef struct {
     int32_t demag_sign;
     int32_t demag_left;                /* ticks left in this half-cycle */
     int32_t collision_count;
+    int32_t hall_last, hall_same; /* the last Hall code, and on how many ticks in a row it was seen */
+    int32_t speed_last;
+    uint8_t have_last;            /* hall_last/speed_last hold a reading */
 } clutch_t;
 
 /* 0 if the block is valid, else 1 + the index of the first bad parameter (the block is not used) */

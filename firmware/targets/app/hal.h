@@ -41,6 +41,12 @@ void hal_set_duty(int16_t d0, int16_t d1);
  * QEMU build keeps it and the application reports it in the ACTUATORS frame. The safe state sets 0
  * and disables the driver. */
 void hal_set_motor_speed(int32_t w_q16);
+/* Lock-step targets (QEMU): a timer that expires when no SAMPLE came for `ms` milliseconds
+ * (hal_sample_watchdog re-arms it; 0 stops it); its interrupt puts the outputs in the safe state
+ * at once, and hal_sample_expired reports it (once) to the main loop. The STM32 build's ticks come
+ * from its own timer: there both do nothing. */
+void hal_sample_watchdog(uint32_t ms);
+int hal_sample_expired(void);
 /* 1 while the H-bridge driver reports a fault (DRV8874 nFAULT low) */
 int hal_driver_fault(void);
 /* next received byte, or -1 when none is waiting */

@@ -39,6 +39,38 @@ void hal_outputs_on(void) { outputs_on = 1; }
 
 void hal_set_motor_speed(int32_t w_q16) { motor_q16 = outputs_on ? w_q16 : 0; }
 
+/* TIM3 as the SAMPLE watchdog: 1 GHz virtual / 10000 = 100 kHz, ARR = 100 ms^-1 counts; every SAMPLE
+ * restarts it (one-pulse mode: it stops after expiring) */
+static volatile int sample_expired;
+
+void hal_sample_watchdog(uint32_t ms)
+{
+    TIM_CR1(TIM3) = 0;
+    TIM_SR(TIM3) = 0;
+    if (ms == 0) return;
+    TIM_PSC(TIM3) = 9999u;
+    TIM_ARR(TIM3) = 100u * ms;
+    TIM_CNT(TIM3) = 0;
+    TIM_DIER(TIM3) = 1u;
+    NVIC_ISER(IRQ_TIM3 / 32) = 1u << (IRQ_TIM3 % 32);
+    TIM_CR1(TIM3) = TIM_CR1_CEN | TIM_CR1_OPM;
+}
+
+int hal_sample_expired(void)
+{
+    if (!sample_expired) return 0;
+    sample_expired = 0;
+    return 1;
+}
+
+void TIM3_IRQHandler(void)
+{
+    TIM_SR(TIM3) = 0;
+    TIM_CR1(TIM3) = 0;
+    hal_safe_state();
+    sample_expired = 1;
+}
+
 void hal_panic(void)
 {
     hal_irq_disable();

@@ -329,3 +329,7 @@ void hal_idle(void)
 }
 
 int hal_halt(void) { return 0; }
+
+/* the ticks come from TIM2 here: no SAMPLE stream to watch */
+void hal_sample_watchdog(uint32_t ms) { (void)ms; }
+int hal_sample_expired(void) { return 0; }

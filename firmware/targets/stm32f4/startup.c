@@ -10,6 +10,7 @@ void Reset_Handler(void);
 void Default_Handler(void);
 void TIM2_IRQHandler(void) __attribute__((weak, alias("Default_Handler")));
 void USART1_IRQHandler(void) __attribute__((weak, alias("Default_Handler")));
+void TIM3_IRQHandler(void) __attribute__((weak, alias("Default_Handler"))); /* QEMU: the SAMPLE watchdog */
 
 #define N_IRQ 82
 typedef void (*vector_t)(void);
@@ -21,7 +22,8 @@ __attribute__((section(".isr_vector"), used)) static const vector_t vectors[16 +
     [2 ... 15] = Default_Handler,
     [16 ... 16 + 27] = Default_Handler,
     [16 + 28] = TIM2_IRQHandler,
-    [16 + 29 ... 16 + 36] = Default_Handler,
+    [16 + 29] = TIM3_IRQHandler,
+    [16 + 30 ... 16 + 36] = Default_Handler,
     [16 + 37] = USART1_IRQHandler,
     [16 + 38 ... 16 + N_IRQ - 1] = Default_Handler,
 };

@@ -113,6 +113,7 @@ void fake_cpu(int op); /* 0: cpsid i, 1: cpsie i, 2: wfi */
 #define USART_CR1_TE (1u << 3)
 #define USART_CR1_RE (1u << 2)
 #define TIM_CR1_CEN 1u
+#define TIM_CR1_OPM (1u << 3)
 #define TIM_SR_BIF (1u << 7)
 #define TIM_BDTR_MOE (1u << 15)
 #define TIM_BDTR_BKE (1u << 12)
@@ -124,6 +125,7 @@ void fake_cpu(int op); /* 0: cpsid i, 1: cpsie i, 2: wfi */
 
 /* interrupt numbers */
 #define IRQ_TIM2 28
+#define IRQ_TIM3 29
 #define IRQ_USART1 37
 
 #endif

@@ -352,9 +352,9 @@ int main(void)
     /* the application through the interface: the paper-a chain, a clutch block (over-speed 50
      * counts/tick, collision 500 codes for 3 ticks, demag 0.5 A halved every 2 ticks down to
      * 1000 = 61 mA, after peaks >= 100, duty 16384 per A), 5 N m reference */
-    const int32_t cl[CP_COUNT] = {50, 500, 3, 2048, 1000, 8192, 16384, 2, 1000, 100, 16384, 256};
+    const int32_t cl[12] = {50, 500, 3, 2048, 1000, 8192, 16384, 2, 1000, 100, 16384, 256};
     CHECK(upload(CHAIN_PAPER_A, PAPER_A, 38) == MP_ST_OK);
-    CHECK(upload(APP_CHAIN_CLUTCH, cl, CP_COUNT) == MP_ST_OK);
+    CHECK(upload(APP_CHAIN_CLUTCH, cl, 12) == MP_ST_OK); /* the appended checks keep their defaults (off) */
     CHECK(command(MP_CMD_SET_REF, 5 << 12) == MP_ST_OK);
     set_adc(410, 2048, 1000);
     CHECK(safe_state());
