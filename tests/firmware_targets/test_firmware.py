@@ -116,3 +116,20 @@ def test_control_code_never_sees_registers():
     for p in sources:
         text = p.read_text()
         assert "stm32f4_regs.h" not in text and "0x4001" not in text and "0x4002" not in text, p.name
+
+
+FAULTS_INJECTED = {"over-current", "hall-out-of-range", "hall-stuck", "encoder-jump", "sample-lost", "driver-fault",
+                   "hard-fault", "hung-adc"}
+
+
+def test_every_injected_fault_reaches_the_safe_state_within_two_ticks(metrics):
+    """Issue 18 item 4: each fault, injected into the QEMU firmware (the hung ADC on the host's
+    register layer), ends in FAULT with the outputs off within 2 ticks; the negative control (the
+    same over-current with the firmware's limit out of reach) is reported missed."""
+    _, m = metrics
+    assert set(m["fault_reactions"]) == FAULTS_INJECTED
+    for name, r in m["fault_reactions"].items():
+        assert r["safe_state"] is True and 0 <= r["ticks_to_safe_state"] <= 2, (name, r)
+    assert m["fault_reactions"]["hung-adc"]["where"].startswith("host")
+    assert m["faults_missed"] == 0
+    assert m["fault_injection_negative_control"]["reported_missed"] is True

@@ -39,8 +39,9 @@ void hal_outputs_on(void) { outputs_on = 1; }
 
 void hal_set_motor_speed(int32_t w_q16) { motor_q16 = outputs_on ? w_q16 : 0; }
 
-/* TIM3 as the SAMPLE watchdog: 1 GHz virtual / 10000 = 100 kHz, ARR = 100 ms^-1 counts; every SAMPLE
- * restarts it (one-pulse mode: it stops after expiring) */
+/* TIM3 as the SAMPLE watchdog, counting QEMU's 1 GHz virtual clock undivided (QEMU 7.2's timer model
+ * mis-times its alarm with a prescaler; its registers are 32-bit), ARR = 10^6 counts per ms; every
+ * SAMPLE restarts it (one-pulse mode: it stops after expiring). */
 static volatile int sample_expired;
 
 void hal_sample_watchdog(uint32_t ms)
@@ -48,8 +49,8 @@ void hal_sample_watchdog(uint32_t ms)
     TIM_CR1(TIM3) = 0;
     TIM_SR(TIM3) = 0;
     if (ms == 0) return;
-    TIM_PSC(TIM3) = 9999u;
-    TIM_ARR(TIM3) = 100u * ms;
+    TIM_PSC(TIM3) = 0u;
+    TIM_ARR(TIM3) = 1000000u * (ms > 4000u ? 4000u : ms);
     TIM_CNT(TIM3) = 0;
     TIM_DIER(TIM3) = 1u;
     NVIC_ISER(IRQ_TIM3 / 32) = 1u << (IRQ_TIM3 % 32);

@@ -429,7 +429,11 @@ int main(void)
     adc_hang = 1;
     kicks0 = kicks;
     tick();
-    CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_ADC && safe_state() && kicks == kicks0 + 1);
+    int adc_safe = app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_ADC && safe_state();
+    CHECK(adc_safe && kicks == kicks0 + 1);
+    /* read by the firmware experiment's fault injection (experiments/firmware_faults.py): the safe state
+     * on the pins at the end of the very tick whose conversion hung */
+    printf("reaction hung-adc: safe_state=%d ticks=0 fault=%s\n", adc_safe, app_clutch()->fault == CF_ADC ? "adc" : "other");
     adc_hang = 0;
 
     /* a crash: every fault handler's hal_panic leaves the outputs safe with interrupts off */

@@ -28,7 +28,8 @@ CMD_TEST_CRASH = 10  # test builds only (the QEMU image): a HardFault
 CHAINS = {"paper-a": 0, "mract": 1, "paper-c": 2, "clutch": 3, "coil": 4}
 CHAIN_INPUTS = {0: 2, 1: 2, 2: 5, 4: 2}  # words of a SAMPLE per chain id (docs/protocol.md)
 STATES = ("disengaged", "engaged", "demagnetizing", "fault")
-FAULTS = ("none", "over-speed", "collision", "over-current", "driver", "watchdog", "clock", "adc", "crash")
+FAULTS = ("none", "over-speed", "collision", "over-current", "driver", "watchdog", "clock", "adc", "crash",
+          "hall-range", "hall-stuck", "encoder", "sample-lost")
 REJECT_KINDS = ("crc", "truncated", "malformed", "replayed")
 
 

@@ -19,6 +19,10 @@
    the chains' closed-loop vector cases);
    `closed_loop_diff_vs_float` the largest closed-loop differences from the float hall-pid run (same
    plant, reference and noise): measured torque (N m) and current command (A).
+6. Fault injection (`experiments/firmware_faults.py`): over-current, Hall out of range and stuck, an
+   encoder jump, lost SAMPLE frames, a driver fault and a HardFault in QEMU, a hung ADC on the host's
+   register-layer test: `fault_reactions` (per fault: `safe_state`, `ticks_to_safe_state`, the fault
+   latched, where), `faults_missed` (not safe, or more than 2 ticks) and the negative control.
 5. The other two chains close their loops the same way, float, SIL (the C host build, `c-fixed`) and
    QEMU, for `duration_s` each (`fil_chains`): the mract chain on the same torque bench (its 16-bit
    Hall ADC, `MRACT_REFERENCE`; RMSE against the torque sensor) and paper C's chain on the
@@ -287,6 +291,9 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
                       "paper-c": _paper_c_fil(dev, duration_s)}
         host_rejected = dev.rx.rejected
         dev.halt()
+    from mract.experiments.firmware_faults import run_all as inject_faults
+
+    faults = inject_faults(elves["qemu"], build, act, models)  # item 4 of issue 18 (firmware_faults.py)
 
     chains = {c: vec[c] for c in CHAIN_NAMES if c in vec}
     metrics = {
@@ -310,6 +317,7 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
         "rmse_Nm": rmse,
         "qemu_over_float_rmse": {k: r["c-fixed@qemu"] / r["hall-pid"] for k, r in rmse.items()},
         "fil_chains": fil_chains,
+        **faults,
         "duration_s": duration_s, "skip_s": SKIP_S,
     }
     _save(traces, out / "firmware_fil.parquet")
