@@ -216,9 +216,27 @@ def _random_paper_c(rng, names, coefs) -> fx.PaperCParams:
     return fx.PaperCParams(**{n: vals[n] for n in names})
 
 
+def paper_c_boundaries(base: fx.PaperCParams) -> list[Case]:
+    """`over` at its equality (issue 18): a steady velocity holds E_k at one value; with lambda_max
+    set to exactly that value `over` (E_k > lambda_max) is 0 on those rows, one code lower it is 1.
+    A `>` -> `>=` mutant flips the first case's rows."""
+    R = dataclasses.replace
+    ins = [(k * 3, 0, 0, 0, 0) for k in range(120)]  # 3 counts per tick: a steady speed
+    probe = fx.PaperCFx(base)
+    e_k = [probe.row(*i)[7] for i in ins][-1]
+    if e_k < 2:
+        raise RuntimeError(f"paper-c boundary: E_k {e_k} too small to sit a limit on")
+    eq = run_case("over-at-equality", fx.PaperCFx, R(base, lambda_max=e_k), ins)
+    above = run_case("over-one-below", fx.PaperCFx, R(base, lambda_max=e_k - 1), ins)
+    if not any(o[7] == e_k and o[8] == 0 for _, o in eq.rows) or not any(o[8] for _, o in above.rows):
+        raise RuntimeError("paper-c boundary: the equality rows do not discriminate > from >=")
+    return [eq, above]
+
+
 def paper_c_file(duration_s: float = PAPER_C_S) -> VectorFile:
     base, cases = paper_c_closed_loop(duration_s)
-    return VectorFile("paper-c", fx.PaperCFx.INPUTS, fx.PaperCFx.OUTPUTS, cases + paper_c_edges(base))
+    return VectorFile("paper-c", fx.PaperCFx.INPUTS, fx.PaperCFx.OUTPUTS,
+                      cases + paper_c_edges(base) + paper_c_boundaries(base))
 
 
 def coil_file() -> VectorFile:
@@ -310,9 +328,43 @@ def mract_edges(base: fx.MractParams) -> list[Case]:
     return out
 
 
+def mract_boundaries(base: fx.MractParams) -> list[Case]:
+    """Two boundary equalities of the mract chain (issue 18):
+
+    * map-breakpoints: the torque reference at every breakpoint y_k of t_of_h inside [t_lo, t_hi]; the
+      inverse must take segment k there (`y_k <= w`); a `<=` -> `<` mutant takes segment k - 1,
+      whose rounded slope lands elsewhere on most breakpoints.
+    * hysteresis-at-threshold: a fall (rising = 0), a hold, then a slow rise; dv_th is set to dv's
+      first positive value on the rise, so `dv > dv_th` is false exactly there (h_down stays) and a
+      `>` -> `>=` mutant switches to h_up one tick early. The generator checks that the switch
+      changes that tick's output (against dv_th - 1, which makes the strict test true there)."""
+    R = dataclasses.replace
+    m = base.t_of_h
+    mid = m.x[m.n // 2] >> fx.H_FRAC
+    ys = [m.y[k] for k in range(1, m.n - 1) if base.t_lo <= m.y[k] <= base.t_hi]
+    out = [run_case("map-breakpoints", fx.MractFx, base, [(mid, y) for y in ys])]
+    lo, hi = base.t_lo + (base.t_hi - base.t_lo) // 4, base.t_lo + (base.t_hi - base.t_lo) // 2
+    ins = [(mid, hi)] * 20 + [(mid, lo)] * 60 + [(mid, lo + k * ((hi - lo) // 400)) for k in range(1, 100)]
+    probe = fx.MractFx(base)
+    dvs = []
+    for i in ins:
+        probe.row(*i)
+        dvs.append(probe.dv)
+    r = next(k for k in range(80, len(ins)) if dvs[k] > 0)
+    th = dvs[r]
+    if not (any(d < -th for d in dvs[:r]) and all(d <= 0 for d in dvs[20:r]) and th >= 1):
+        raise RuntimeError("mract boundary: the rise does not start from rising = 0")
+    case = run_case("hysteresis-at-threshold", fx.MractFx, R(base, dv_th=th), ins)
+    strict = run_case("hysteresis-at-threshold-minus-1", fx.MractFx, R(base, dv_th=th - 1), ins)
+    if case.rows[r][1] == strict.rows[r][1]:
+        raise RuntimeError("mract boundary: the branch switch at dv == dv_th does not change the output")
+    return out + [case]
+
+
 def mract_file(duration_s: float = MRACT_S) -> VectorFile:
     base, cases = mract_closed_loop(duration_s)
-    return VectorFile("mract", fx.MractFx.INPUTS, fx.MractFx.OUTPUTS, cases + mract_edges(base))
+    return VectorFile("mract", fx.MractFx.INPUTS, fx.MractFx.OUTPUTS,
+                      cases + mract_edges(base) + mract_boundaries(base))
 
 
 VALIDATE = {fx.PaperAFx: fx.validate_paper_a, fx.PaperCFx: fx.validate_paper_c, fx.FxCoil: fx.validate_coil,
