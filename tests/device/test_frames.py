@@ -36,6 +36,7 @@ EXPECTED = {
     "seq-window-and-wrap": (5, 0, 0, 0, 1),
     "ping-not-sequence-checked": (4, 0, 0, 0, 1),
     "replay-check-off": (3, 0, 0, 0, 0),
+    "variable-length-body-too-long": (1, 0, 0, 1, 0),
 }
 
 

@@ -73,6 +73,10 @@ def _cases() -> list[tuple[str, bool, bytes]]:
          cmd(0x7FFF) + cmd(0xFFFF) + cmd(0xFFFE) + cmd(0xFFFF) + cmd(0x0000) + cmd(0x0001)),
         ("ping-not-sequence-checked", True, cmd(7) + ping + ping + cmd(7) + cmd(8)),
         ("replay-check-off", False, cmd(2) + cmd(2) + cmd(1)),
+        # a variable-length type whose body runs 4 bytes past LEN + 6, the CRC over all of it (valid
+        # for the whole body): malformed, not read as a shorter SAMPLE; then a good frame
+        ("variable-length-body-too-long", True,
+         _raw(struct.pack("<BBH", 12, F.SAMPLE, 1) + F.sample_payload(1, [7, 8]) + bytes(4)) + cmd(2)),
     ]
 
 
