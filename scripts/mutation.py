@@ -9,7 +9,16 @@ lookups) sees it; then the target's tests run in-process with pytest (-x) and th
 is put back. Kernel targets run with NUMBA_DISABLE_JIT=1 (the jitted functions are plain Python),
 so a mutant costs its tests, not a compilation.
 
-Usage: python scripts/mutation.py [--target clutch|mechanics|kernel] [--json out.json]
+The C sources (`--target c`, issue 18): every relational and logical operator of the firmware's
+safety logic (the clutch state machine, the application, the STM32 register layer) and of paper C's
+and the mract chain's library code is swapped (< <=, > >=, == !=, && ||), one mutant at a time, in a
+copy of the tree; a mutant is killed when a test fails or hangs: the application's host test
+(test_app), the register layer's (test_hal) and, for the library, CTest's golden vectors (paper-c,
+mract) and API test. A mutant that does not compile is counted apart (stillborn). Equivalent
+mutants are listed and justified in docs/testing.md; the kill rate is given raw and over the
+non-equivalent ones. Minutes; not part of `make test`.
+
+Usage: python scripts/mutation.py [--target clutch|mechanics|kernel|c] [--json out.json]
 Prints one line per surviving mutant and a summary; JSON last.
 """
 
@@ -121,11 +130,173 @@ def run_target(name: str) -> dict:
             "kill_rate": killed / total if total else None}
 
 
+# ---------------------------------------------------------------------------------------------
+# C sources
+
+C_SOURCES = {  # file (relative to firmware/): the tests that must catch its mutants
+    "targets/app/clutch.c": ("app", "hal"),
+    "targets/app/app.c": ("app", "hal"),
+    "targets/stm32f4/hal_stm32f4.c": ("hal",),
+    "src/mract_fx_paper_c.c": ("lib",),
+    "src/mract_fx_mract.c": ("lib",),
+}
+# docs/testing.md, "C mutants": (file, line text stripped, mutation) judged equivalent, with the reason there
+C_EQUIVALENT: dict[tuple[str, str, str], str] = {}
+_C_OPS = [(r"(?<![<>=!])<=(?!=)", "<="), (r">=", ">="), (r"==", "=="), (r"!=", "!="), (r"&&", "&&"), (r"\|\|", "||"),
+          (r"(?<![<\-])<(?![<=])", "<"), (r"(?<![>\-])>(?![>=])", ">")]
+_C_SWAP = {"<=": "<", "<": "<=", ">=": ">", ">": ">=", "==": "!=", "!=": "==", "&&": "||", "||": "&&"}
+
+
+def _code_spans(line: str, in_comment: bool):
+    """The parts of a C line outside comments and string literals: [(start, end)], still-in-comment."""
+    spans, i, start = [], 0, 0
+    while i < len(line):
+        if in_comment:
+            j = line.find("*/", i)
+            if j < 0:
+                return spans, True
+            i = start = j + 2
+            in_comment = False
+        elif line.startswith("/*", i):
+            spans.append((start, i))
+            in_comment = True
+            i += 2
+        elif line.startswith("//", i):
+            spans.append((start, i))
+            return spans, False
+        elif line[i] == '"':
+            spans.append((start, i))
+            j = line.find('"', i + 1)
+            i = start = (j + 1) if j >= 0 else len(line)
+        else:
+            i += 1
+    spans.append((start, len(line)))
+    return spans, in_comment
+
+
+def c_mutants(text: str):
+    """(line index, column, operator, replacement) of every operator swap outside comments, strings
+    and preprocessor lines."""
+    import re
+
+    out, in_comment = [], False
+    for n, line in enumerate(text.splitlines()):
+        if line.lstrip().startswith("#"):
+            continue
+        spans, in_comment_after = _code_spans(line, in_comment)
+        in_comment = in_comment_after
+        for a, b in spans:
+            seg = line[a:b]
+            taken = set()
+            for pat, op in _C_OPS:
+                for m in re.finditer(pat, seg):
+                    if m.start() in taken:
+                        continue
+                    taken.update(range(m.start(), m.end()))
+                    out.append((n, a + m.start(), op, _C_SWAP[op]))
+    return sorted(out)
+
+
+def _c_tests(tree: Path, which: tuple[str, ...], build: Path) -> bool:
+    """True when every test of `which` passes on the tree (compile errors raise CalledProcessError)."""
+    fw, cc = tree / "firmware", ["cc", "-std=gnu99", "-O0", "-w"]
+    tg = fw / "targets"
+    inc = [f"-I{tg / 'app'}", f"-I{fw / 'protocol'}", f"-I{fw / 'include'}", f"-I{tg / 'stm32f4'}"]
+    lib = sorted(str(p) for p in (fw / "src").glob("*.c"))
+    app = [str(tg / "app" / "app.c"), str(tg / "app" / "clutch.c"), str(fw / "protocol" / "mract_proto.c")]
+    runs = []
+    if "app" in which:
+        subprocess.run(cc + inc + ["-DAPP_LOCKSTEP=1", "-DAPP_RACE_HOOK=1", str(tg / "test_app.c"), *app, "-o",
+                                   str(build / "test_app")], check=True, capture_output=True)
+        runs.append([str(build / "test_app")])
+    if "hal" in which:
+        subprocess.run(cc + inc + ["-DMRACT_FAKE_REGS=1", str(tg / "stm32f4" / "test_hal.c"),
+                                   str(tg / "stm32f4" / "hal_stm32f4.c"), str(tg / "app" / "chain.c"), *app, *lib,
+                                   "-o", str(build / "test_hal")], check=True, capture_output=True)
+        runs.append([str(build / "test_hal")])
+    if "lib" in which:
+        t = fw / "tests"
+        subprocess.run(cc + [f"-I{fw / 'include'}", str(t / "test_vectors.c"), str(t / "vectors.c"),
+                             str(t / "chains.c"), *lib, "-o", str(build / "test_vectors")], check=True,
+                       capture_output=True)
+        subprocess.run(cc + [f"-I{fw / 'include'}", str(t / "test_api.c"), *lib, "-o", str(build / "test_api")],
+                       check=True, capture_output=True)
+        runs += [[str(build / "test_vectors"), c, str(tree / "vectors" / f"{c}.txt")] for c in ("paper-c", "mract")]
+        runs.append([str(build / "test_api")])
+    for cmd in runs:
+        try:
+            if subprocess.run(cmd, capture_output=True, timeout=20).returncode != 0:
+                return False
+        except subprocess.TimeoutExpired:
+            return False
+    return True
+
+
+def run_c() -> dict:
+    import shutil
+    import tempfile
+
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        tree, build = Path(tmp) / "tree", Path(tmp) / "build"
+        build.mkdir()
+        shutil.copytree(ROOT / "firmware", tree / "firmware")
+        shutil.copytree(ROOT / "vectors", tree / "vectors")
+        results = []
+        for rel, which in C_SOURCES.items():
+            path = tree / "firmware" / rel
+            original = path.read_text()
+            if not _c_tests(tree, which, build):
+                raise SystemExit(f"c: the tests fail on the unmutated {rel}")
+            lines = original.splitlines(keepends=True)
+            killed, survived, stillborn, equivalent = 0, [], 0, []
+            for n, col, op, new in c_mutants(original):
+                mutated = lines[:n] + [lines[n][:col] + new + lines[n][col + len(op):]] + lines[n + 1:]
+                path.write_text("".join(mutated))
+                key = (rel, lines[n].strip(), f"{op} -> {new}")
+                try:
+                    ok = _c_tests(tree, which, build)
+                except subprocess.CalledProcessError:
+                    stillborn += 1
+                    continue
+                finally:
+                    path.write_text(original)
+                if not ok:
+                    killed += 1
+                elif key in C_EQUIVALENT:
+                    equivalent.append(f"{rel}:{n + 1}: {op} -> {new}  ({C_EQUIVALENT[key]})")
+                else:
+                    survived.append(f"{rel}:{n + 1}: {op} -> {new}  in: {lines[n].strip()}")
+            results.append({"file": rel, "tests": list(which), "killed": killed, "survived": survived,
+                            "equivalent": equivalent, "stillborn": stillborn})
+            print(f"{rel}: {killed} killed, {len(survived)} survived, {len(equivalent)} equivalent, "
+                  f"{stillborn} stillborn", flush=True)
+    killed = sum(r["killed"] for r in results)
+    surv = sum(len(r["survived"]) for r in results)
+    eq = sum(len(r["equivalent"]) for r in results)
+    total = killed + surv + eq
+    return {"target": "c", "mutants": total, "killed": killed, "equivalent": eq, "survived_count": surv,
+            "survived": [s for r in results for s in r["survived"]],
+            "kill_rate": killed / total if total else None,
+            "kill_rate_non_equivalent": killed / (killed + surv) if killed + surv else None,
+            "files": results, "wall_s": time.perf_counter() - start}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--target", choices=sorted(TARGETS))
+    ap.add_argument("--target", choices=sorted(TARGETS) + ["c"])
     ap.add_argument("--json", type=Path, help="also write the results here")
     args = ap.parse_args()
+    if args.target == "c":
+        result = run_c()
+        for line in result["survived"]:
+            print("  survived: " + line)
+        print(f"c: {result['killed']}/{result['mutants']} killed (raw {100 * result['kill_rate']:.1f} %, "
+              f"non-equivalent {100 * result['kill_rate_non_equivalent']:.1f} %)")
+        if args.json:
+            args.json.write_text(json.dumps(result, indent=1))
+        print("RESULT " + json.dumps(result))
+        return
     if args.target:  # one target in this process
         if args.target == "kernel":
             # mutants of jitted functions reach their callers only with the JIT off; numba reads this at

@@ -133,3 +133,11 @@ def test_every_injected_fault_reaches_the_safe_state_within_two_ticks(metrics):
     assert m["fault_reactions"]["hung-adc"]["where"].startswith("host")
     assert m["faults_missed"] == 0
     assert m["fault_injection_negative_control"]["reported_missed"] is True
+
+
+def test_properties_proved_are_reported(metrics):
+    _, m = metrics
+    assert set(m["properties_proved"]) == {"paper_c_motor_cmd_bounded", "paper_c_over_iff_energy",
+                                           "coil_duty_within_clamp", "mract_i_cmd_within_limits",
+                                           "paper_a_i_cmd_within_limits"}
+    assert m["properties_not_proved"] == []

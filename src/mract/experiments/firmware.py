@@ -19,6 +19,8 @@
    the chains' closed-loop vector cases);
    `closed_loop_diff_vs_float` the largest closed-loop differences from the float hall-pid run (same
    plant, reference and noise): measured torque (N m) and current command (A).
+7. `properties_proved`: the z3 bit-vector proofs of `mract.fx.proofs` (output bounds of the chains
+   for every input, state and valid block) that hold.
 6. Fault injection (`experiments/firmware_faults.py`): over-current, Hall out of range and stuck, an
    encoder jump, lost SAMPLE frames, a driver fault and a HardFault in QEMU, a hung ADC on the host's
    register-layer test: `fault_reactions` (per fault: `safe_state`, `ticks_to_safe_state`, the fault
@@ -294,6 +296,9 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
     from mract.experiments.firmware_faults import run_all as inject_faults
 
     faults = inject_faults(elves["qemu"], build, act, models)  # item 4 of issue 18 (firmware_faults.py)
+    from mract.fx.proofs import prove_all
+
+    proofs = prove_all()  # z3 over the spec's integer semantics (docs/fixed-point.md "Proved properties")
 
     chains = {c: vec[c] for c in CHAIN_NAMES if c in vec}
     metrics = {
@@ -318,6 +323,8 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
         "qemu_over_float_rmse": {k: r["c-fixed@qemu"] / r["hall-pid"] for k, r in rmse.items()},
         "fil_chains": fil_chains,
         **faults,
+        "properties_proved": [k for k, r in proofs.items() if r["proved"]],
+        "properties_not_proved": [k for k, r in proofs.items() if not r["proved"]],
         "duration_s": duration_s, "skip_s": SKIP_S,
     }
     _save(traces, out / "firmware_fil.parquet")
