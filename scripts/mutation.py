@@ -141,7 +141,55 @@ C_SOURCES = {  # file (relative to firmware/): the tests that must catch its mut
     "src/mract_fx_mract.c": ("lib",),
 }
 # docs/testing.md, "C mutants": (file, line text stripped, mutation) judged equivalent, with the reason there
-C_EQUIVALENT: dict[tuple[str, str, str], str] = {}
+_SAT = "the value at the bound is the bound either way"
+C_EQUIVALENT: dict[tuple[str, str, str], str] = {
+    ("targets/app/clutch.c", "static int32_t iabs(int32_t v) { return v < 0 ? (v == INT32_MIN ? INT32_MAX : -v) : v; }",
+     "< -> <="): "v = 0: -0 = 0",
+    ("targets/app/clutch.c", "if (iabs(i_ctrl[k]) > c->peak) c->peak = iabs(i_ctrl[k]);", "> -> >="):
+        "equal: assigns the value it already has",
+    ("targets/app/clutch.c", "int64_t d = p >= 0 ? (p + (1 << 13)) >> 14 : -((-p + (1 << 13)) >> 14);", ">= -> >"):
+        "p = 0 rounds to 0 on both branches",
+    ("targets/app/clutch.c", "int64_t i = p >= 0 ? (p + (1 << 7)) >> 8 : -((-p + (1 << 7)) >> 8);", ">= -> >"):
+        "p = 0 rounds to 0 on both branches",
+    ("targets/app/clutch.c", "return (int16_t)(d > 32767 ? 32767 : d < -32767 ? -32767 : d);", "> -> >="): _SAT,
+    ("targets/app/clutch.c", "return (int16_t)(d > 32767 ? 32767 : d < -32767 ? -32767 : d);", "< -> <="): _SAT,
+    ("targets/app/clutch.c", "return (int32_t)(i > 131071 ? 131071 : i < -131072 ? -131072 : i);", "> -> >="): _SAT,
+    ("targets/app/clutch.c", "return (int32_t)(i > 131071 ? 131071 : i < -131072 ? -131072 : i);", "< -> <="): _SAT,
+    ("targets/app/app.c", "last.over = ran && last.has_motor && over;", "&& -> ||"):
+        "chain_motor sets over only when it returns 1 (has_motor), so (ran && has_motor) || over is the same",
+    ("targets/app/app.c", "return err ? (uint8_t)(MP_ST_PARAM_BASE + (err > 200 ? 200 : err)) : MP_ST_OK;", "> -> >="):
+        _SAT,
+    ("targets/app/app.c", "case MP_CMD_STREAM: telemetry_every = arg > 0 ? (uint32_t)arg : 0; return MP_ST_OK;",
+     "> -> >="): "arg = 0 gives 0 both ways",
+    ("targets/app/app.c", "for (int k = 0; k < n; k++) in[k] = mp_get_i32(f->payload + 4 + 4 * k);", "< -> <="):
+        "in[n] (inside in[], read from inside the payload buffer) is written and never read",
+    ("targets/stm32f4/hal_stm32f4.c", "volatile uint32_t *afr = pin < 8 ? &GPIO_AFRL(port) : &GPIO_AFRH(port);",
+     "< -> <="): "no alternate-function pin is pin 8 (PE8 is a plain output)",
+    ("targets/stm32f4/hal_stm32f4.c", "for (uint32_t n = 0; n < loops; n++)", "< -> <="):
+        "one more poll of a bounded wait: timing only",
+    ("targets/stm32f4/hal_stm32f4.c", "int32_t m = d < 0 ? -(int32_t)d : d;", "< -> <="): "d = 0: -0 = 0",
+    ("targets/stm32f4/hal_stm32f4.c", "GPIO_BSRR(GPIOE) = d0 < 0 ? (1u << 8) : (1u << (8 + 16));", "< -> <="):
+        "at zero duty EN is low and the DRV8874 brakes low-side whatever PH is",
+    ("targets/stm32f4/hal_stm32f4.c", "GPIO_BSRR(GPIOE) = d1 < 0 ? (1u << 10) : (1u << (10 + 16));", "< -> <="):
+        "at zero duty EN is low and the DRV8874 brakes low-side whatever PH is",
+    ("src/mract_fx_paper_c.c", "mag = fx_sat32(torque < 0 ? -(int64_t)torque : torque);", "< -> <="): "-0 = 0",
+    ("src/mract_fx_paper_c.c", "extra = mag <= p->deadband ? 0", "<= -> <"): "at mag = deadband the extra is k 0 = 0",
+    ("src/mract_fx_paper_c.c", "if (drive > p->i_max) drive = p->i_max;", "> -> >="): _SAT,
+    ("src/mract_fx_paper_c.c", "out->i_ref[0] = torque >= 0 ? drive : p->bias;", ">= -> >"):
+        "torque = 0: drive = min(bias + 0, i_max) = bias, so both clutches get bias either way",
+    ("src/mract_fx_paper_c.c", "out->i_ref[1] = torque >= 0 ? p->bias : drive;", ">= -> >"):
+        "torque = 0: drive = bias (see i_ref[0])",
+    ("src/mract_fx_mract.c", "code = hall_code < 0 ? 0 : (hall_code > top ? top : hall_code);", "< -> <="): _SAT,
+    ("src/mract_fx_mract.c", "code = hall_code < 0 ? 0 : (hall_code > top ? top : hall_code);", "> -> >="): _SAT,
+    ("src/mract_fx_mract.c", "r = t_ref < p->t_lo ? p->t_lo : (t_ref > p->t_hi ? p->t_hi : t_ref); /* 1 */", "< -> <="):
+        _SAT,
+    ("src/mract_fx_mract.c", "r = t_ref < p->t_lo ? p->t_lo : (t_ref > p->t_hi ? p->t_hi : t_ref); /* 1 */", "> -> >="):
+        _SAT,
+    ("src/mract_fx_mract.c", "i_ff = i_ff < -p->i_max ? -p->i_max : (i_ff > p->i_max ? p->i_max : i_ff);", "< -> <="):
+        _SAT,
+    ("src/mract_fx_mract.c", "i_ff = i_ff < -p->i_max ? -p->i_max : (i_ff > p->i_max ? p->i_max : i_ff);", "> -> >="):
+        _SAT,
+}
 _C_OPS = [(r"(?<![<>=!])<=(?!=)", "<="), (r">=", ">="), (r"==", "=="), (r"!=", "!="), (r"&&", "&&"), (r"\|\|", "||"),
           (r"(?<![<\-])<(?![<=])", "<"), (r"(?<![>\-])>(?![>=])", ">")]
 _C_SWAP = {"<=": "<", "<": "<=", ">=": ">", ">": ">=", "==": "!=", "!=": "==", "&&": "||", "||": "&&"}
@@ -197,38 +245,52 @@ def c_mutants(text: str):
     return sorted(out)
 
 
-def _c_tests(tree: Path, which: tuple[str, ...], build: Path) -> bool:
-    """True when every test of `which` passes on the tree (compile errors raise CalledProcessError)."""
-    fw, cc = tree / "firmware", ["cc", "-std=gnu99", "-O0", "-w"]
+# the application's tests run under ASan + UBSan as in `make test` (an out-of-bounds loop bound is caught)
+SAN = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
+
+
+def _c_configs(tree: Path) -> dict:
+    """Per test: (compiler flags, its sources, the commands that run it)."""
+    fw = tree / "firmware"
     tg = fw / "targets"
     inc = [f"-I{tg / 'app'}", f"-I{fw / 'protocol'}", f"-I{fw / 'include'}", f"-I{tg / 'stm32f4'}"]
-    lib = sorted(str(p) for p in (fw / "src").glob("*.c"))
-    app = [str(tg / "app" / "app.c"), str(tg / "app" / "clutch.c"), str(fw / "protocol" / "mract_proto.c")]
-    runs = []
-    if "app" in which:
-        subprocess.run(cc + inc + ["-DAPP_LOCKSTEP=1", "-DAPP_RACE_HOOK=1", str(tg / "test_app.c"), *app, "-o",
-                                   str(build / "test_app")], check=True, capture_output=True)
-        runs.append([str(build / "test_app")])
-    if "hal" in which:
-        subprocess.run(cc + inc + ["-DMRACT_FAKE_REGS=1", str(tg / "stm32f4" / "test_hal.c"),
-                                   str(tg / "stm32f4" / "hal_stm32f4.c"), str(tg / "app" / "chain.c"), *app, *lib,
-                                   "-o", str(build / "test_hal")], check=True, capture_output=True)
-        runs.append([str(build / "test_hal")])
-    if "lib" in which:
-        t = fw / "tests"
-        subprocess.run(cc + [f"-I{fw / 'include'}", str(t / "test_vectors.c"), str(t / "vectors.c"),
-                             str(t / "chains.c"), *lib, "-o", str(build / "test_vectors")], check=True,
+    lib = sorted(fw / "src" / p.name for p in (ROOT / "firmware" / "src").glob("*.c"))
+    app = [tg / "app" / "app.c", tg / "app" / "clutch.c", fw / "protocol" / "mract_proto.c"]
+    t = fw / "tests"
+    return {
+        "app": (inc + SAN + ["-DAPP_LOCKSTEP=1", "-DAPP_RACE_HOOK=1"], [tg / "test_app.c", *app], [[]]),
+        "hal": (inc + SAN + ["-DMRACT_FAKE_REGS=1"], [tg / "stm32f4" / "test_hal.c", tg / "stm32f4" / "hal_stm32f4.c",
+                                                tg / "app" / "chain.c", *app, *lib], [[]]),
+        "lib": ([f"-I{fw / 'include'}"], [t / "test_vectors.c", t / "vectors.c", t / "chains.c", *lib],
+                [["paper-c", str(tree / "vectors" / "paper-c.txt")], ["mract", str(tree / "vectors" / "mract.txt")]]),
+        "api": ([f"-I{fw / 'include'}"], [t / "test_api.c", *lib], [[]]),
+    }
+
+
+def _c_tests(tree: Path, which: tuple[str, ...], build: Path, changed: Path | None = None) -> bool:
+    """True when every test of `which` passes on the tree (a compile error raises CalledProcessError).
+    Objects are cached per test; only `changed` (the mutated file) is recompiled."""
+    configs = _c_configs(tree)
+    which = tuple(which) + (("api",) if "lib" in which else ())
+    for name in which:
+        flags, sources, runs = configs[name]
+        objs = []
+        for src in sources:
+            obj = build / name / (src.stem + ".o")
+            obj.parent.mkdir(parents=True, exist_ok=True)
+            if not obj.exists() or src == changed:
+                subprocess.run(["cc", "-std=gnu99", "-O1", "-w", *flags, "-c", str(src), "-o", str(obj)], check=True,
+                               capture_output=True)
+            objs.append(str(obj))
+        exe = build / name / "test"
+        subprocess.run(["cc", *objs, *(SAN if SAN[0] in flags else []), "-o", str(exe)], check=True,
                        capture_output=True)
-        subprocess.run(cc + [f"-I{fw / 'include'}", str(t / "test_api.c"), *lib, "-o", str(build / "test_api")],
-                       check=True, capture_output=True)
-        runs += [[str(build / "test_vectors"), c, str(tree / "vectors" / f"{c}.txt")] for c in ("paper-c", "mract")]
-        runs.append([str(build / "test_api")])
-    for cmd in runs:
-        try:
-            if subprocess.run(cmd, capture_output=True, timeout=20).returncode != 0:
+        for args in runs:
+            try:
+                if subprocess.run([str(exe), *args], capture_output=True, timeout=20).returncode != 0:
+                    return False
+            except subprocess.TimeoutExpired:
                 return False
-        except subprocess.TimeoutExpired:
-            return False
     return True
 
 
@@ -255,18 +317,23 @@ def run_c() -> dict:
                 path.write_text("".join(mutated))
                 key = (rel, lines[n].strip(), f"{op} -> {new}")
                 try:
-                    ok = _c_tests(tree, which, build)
+                    ok = _c_tests(tree, which, build, changed=path)
                 except subprocess.CalledProcessError:
                     stillborn += 1
                     continue
                 finally:
                     path.write_text(original)
+                    for w in which:  # the mutated object must not stay in the cache
+                        (build / w / (path.stem + ".o")).unlink(missing_ok=True)
+                    if "lib" in which:
+                        (build / "api" / (path.stem + ".o")).unlink(missing_ok=True)
                 if not ok:
                     killed += 1
                 elif key in C_EQUIVALENT:
                     equivalent.append(f"{rel}:{n + 1}: {op} -> {new}  ({C_EQUIVALENT[key]})")
                 else:
                     survived.append(f"{rel}:{n + 1}: {op} -> {new}  in: {lines[n].strip()}")
+                    print("  survived: " + survived[-1], flush=True)
             results.append({"file": rel, "tests": list(which), "killed": killed, "survived": survived,
                             "equivalent": equivalent, "stillborn": stillborn})
             print(f"{rel}: {killed} killed, {len(survived)} survived, {len(equivalent)} equivalent, "

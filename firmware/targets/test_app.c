@@ -32,7 +32,13 @@ uint32_t hal_counter(void) { return 0; }
 void hal_idle(void) {}
 int hal_halt(void) { return 0; }
 void hal_sample_watchdog(uint32_t ms) { (void)ms; }
-int hal_sample_expired(void) { return 0; }
+static int stub_expired; /* the test's "the SAMPLE watchdog expired" */
+int hal_sample_expired(void)
+{
+    int e = stub_expired;
+    stub_expired = 0;
+    return e;
+}
 
 /* ---- the tick as an interrupt (built with APP_RACE_HOOK): app_race_hook, at the place between a
  * command's state check and its write, raises it; masked (hal_irq_disable), it stays pending until
@@ -87,10 +93,14 @@ int chain_inputs(const hal_sensors_t *s, const int32_t i_meas[2], int32_t ref, i
     in[0] = s->hall[0], in[1] = ref;
     return 2;
 }
+/* off by default: the test chain commands no motor; stub_motor on, it stands for paper-c's: motor
+ * command 777, `over` as stub_over, braking current 4000 */
+static int stub_motor, stub_over, stub_has_duty;
 int chain_motor(int32_t *m, int *over, int32_t *i_brake)
 {
-    (void)m, (void)over, (void)i_brake;
-    return 0; /* the test chain commands no motor (the paper-c reaction: tests/firmware_targets) */
+    if (!stub_motor) return 0;
+    *m = 777, *over = stub_over, *i_brake = 4000;
+    return 1;
 }
 static hal_sensors_t next_sensors; /* what the test's SAMPLE stands for */
 void chain_sensors(const int32_t *in, int n, hal_sensors_t *s)
@@ -104,8 +114,8 @@ int chain_step(const int32_t *in, int32_t *out, int32_t i_cmd[2], int16_t duty[2
     out[0] = gain * (in[1] - in[0]);
     out[1] = ++steps;
     i_cmd[0] = out[0], i_cmd[1] = -out[0];
-    (void)duty;
-    *has_duty = 0;
+    duty[0] = 1234, duty[1] = -1234; /* a chain with its own coil loop (stub_has_duty) */
+    *has_duty = stub_has_duty;
     return 2;
 }
 
@@ -255,6 +265,184 @@ static void race_tests(void)
         commit(CHAIN_PAPER_A);
     }
     printf("race checks: %d/%d passed\n", race_passed, race_total);
+}
+
+static void set_clutch_params(void);
+
+/* Boundaries and paths the C mutation run (scripts/mutation.py --target c) showed untested. */
+static void mutant_killers(void)
+{
+    int32_t i0;
+    /* a clutch block's every limit: the last valid value is accepted, the next one rejected */
+    {
+        const struct { int idx; int32_t ok, bad; } b[] = {
+            {CP_OVERSPEED, 1, 0}, {CP_COLLISION_TORQUE, 1, 0}, {CP_COLLISION_TICKS, 1, 0},
+            {CP_COLLISION_TICKS, 10000, 10001}, {CP_ISENSE_ZERO, 0, -1}, {CP_ISENSE_ZERO, 4095, 4096},
+            {CP_OVERCURRENT, 1, 0}, {CP_DEMAG_AMP, 100, 0}, {CP_DEMAG_DECAY_Q15, 1, 0},
+            {CP_DEMAG_DECAY_Q15, 32767, 32768}, {CP_DEMAG_HALF_TICKS, 1, 0}, {CP_DEMAG_HALF_TICKS, 10000, 10001},
+            {CP_DEMAG_MIN, 1, 0}, {CP_DEMAG_MIN, 1000, 1001}, {CP_DEMAG_TRIGGER, 0, -1},
+            {CP_DUTY_PER_A, 0, -1}, {CP_DUTY_PER_A, 8 * 32767, 8 * 32767 + 1}, {CP_ISENSE_GAIN, 0, -1},
+            {CP_ISENSE_GAIN, 1 << 20, (1 << 20) + 1}, {CP_HALL_MAX, INT32_MIN, INT32_MIN},
+            {CP_HALL_STUCK_TICKS, 0, -1}, {CP_HALL_STUCK_TICKS, 10000, 10001}, {CP_ENCODER_JUMP, 1, 0},
+            {CP_SAMPLE_TIMEOUT_MS, 0, -1}, {CP_SAMPLE_TIMEOUT_MS, 60000, 60001}};
+        clutch_params_t p;
+        int ok = 1;
+        for (unsigned k = 0; k < sizeof b / sizeof b[0]; k++) {
+            clutch_default_params(&p);
+            p.p[CP_DEMAG_AMP] = 1000;
+            if (b[k].idx == CP_HALL_MAX) { /* hall_max may equal hall_min, not be below it */
+                p.p[CP_HALL_MIN] = 5, p.p[CP_HALL_MAX] = 5;
+                ok &= clutch_params_check(&p) == 0;
+                p.p[CP_HALL_MAX] = 4;
+                ok &= clutch_params_check(&p) == 1 + CP_HALL_MAX;
+                continue;
+            }
+            p.p[b[k].idx] = b[k].ok;
+            if (clutch_params_check(&p) != 0) ok = 0, printf("FAIL boundary %d ok %d\n", b[k].idx, (int)b[k].ok);
+            p.p[b[k].idx] = b[k].bad;
+            if (clutch_params_check(&p) != 1 + b[k].idx) ok = 0, printf("FAIL boundary %d bad %d\n", b[k].idx, (int)b[k].bad);
+        }
+        CHECK(ok);
+    }
+    /* every threshold at its equality: no trip; one beyond: the trip (a state machine alone) */
+    {
+        clutch_params_t p;
+        clutch_t c;
+        int32_t z[2] = {0, 0}, o[2];
+        clutch_default_params(&p);
+        p.p[CP_OVERSPEED] = 50, p.p[CP_COLLISION_TORQUE] = 300, p.p[CP_COLLISION_TICKS] = 1;
+        p.p[CP_OVERCURRENT] = 100, p.p[CP_HALL_MIN] = 10, p.p[CP_HALL_MAX] = 20, p.p[CP_ENCODER_JUMP] = 30;
+        p.p[CP_DEMAG_AMP] = 1000, p.p[CP_DEMAG_HALF_TICKS] = 2, p.p[CP_DEMAG_MIN] = 100;
+        const struct { hal_sensors_t s; uint8_t f; } t[] = {
+            {{{10, 0}, {2048, 2048}, 0, 0}, CF_NONE}, {{{20, 0}, {2048, 2048}, 0, 0}, CF_NONE},
+            {{{9, 0}, {2048, 2048}, 0, 0}, CF_HALL_RANGE}, {{{21, 0}, {2048, 2048}, 0, 0}, CF_HALL_RANGE},
+            {{{15, 0}, {2148, 1948}, 0, 0}, CF_NONE}, {{{15, 0}, {2149, 2048}, 0, 0}, CF_OVERCURRENT},
+            {{{15, 0}, {2048, 1947}, 0, 0}, CF_OVERCURRENT}, {{{15, 0}, {2048, 2048}, 300, 0}, CF_NONE},
+            {{{15, 0}, {2048, 2048}, -301, 0}, CF_COLLISION}, {{{15, 0}, {2048, 2048}, 0, 30}, CF_NONE},
+            {{{15, 0}, {2048, 2048}, 0, -31}, CF_ENCODER}, {{{15, 0}, {2048, 2048}, 0, 50}, CF_NONE},
+        };
+        int ok = 1;
+        for (unsigned k = 0; k < sizeof t / sizeof t[0]; k++) {
+            clutch_init(&c, &p);
+            CHECK(clutch_engage(&c) == MP_ST_OK);
+            hal_sensors_t s0 = t[k].s;
+            s0.speed = t[k].s.speed ? (t[k].s.speed > 0 ? t[k].s.speed - 30 : t[k].s.speed + 30) : 0;
+            if (t[k].f == CF_ENCODER || (k == 9)) { /* the jump from a previous speed of 0 */
+                s0.speed = 0;
+            }
+            if (k == 11) s0.speed = 30; /* 30 -> 50: jump 20, speed 50 = the over-speed limit: fine */
+            clutch_step(&c, &s0, 0, z, o);
+            clutch_step(&c, &t[k].s, 0, z, o);
+            uint8_t f = c.state == CL_ENGAGED ? CF_NONE : c.fault;
+            if (f != t[k].f) ok = 0, printf("FAIL threshold case %u: fault %d, want %d\n", k, f, t[k].f);
+        }
+        CHECK(ok);
+        /* over-speed one beyond */
+        clutch_init(&c, &p);
+        clutch_engage(&c);
+        hal_sensors_t s = {{15, 0}, {2048, 2048}, 0, 30};
+        clutch_step(&c, &s, 0, z, o);
+        s.speed = 51;
+        clutch_step(&c, &s, 0, z, o);
+        CHECK(c.state == CL_DEMAG && c.fault == CF_OVERSPEED);
+        /* demagnetizing: a healthy tick keeps the latched fault; a hard fault then keeps it too (only a
+         * driver fault replaces it); the routine ends in FAULT */
+        s.speed = 40;
+        clutch_step(&c, &s, 0, z, o);
+        CHECK(c.state == CL_DEMAG && c.fault == CF_OVERSPEED);
+        s.isense[0] = 2048 + 500;
+        clutch_step(&c, &s, 0, z, o);
+        CHECK(c.state == CL_FAULT && c.fault == CF_OVERSPEED);
+        /* clutch_force_fault in DEMAG replaces the fault; in FAULT the first stays */
+        clutch_init(&c, &p);
+        clutch_engage(&c);
+        s.isense[0] = 2048, s.speed = 30;
+        clutch_step(&c, &s, 0, z, o);
+        s.speed = 51;
+        clutch_step(&c, &s, 0, z, o);
+        CHECK(c.state == CL_DEMAG);
+        clutch_force_fault(&c, CF_ADC);
+        CHECK(c.state == CL_FAULT && c.fault == CF_ADC);
+        clutch_force_fault(&c, CF_CRASH);
+        CHECK(c.fault == CF_ADC);
+        /* disengage: in DISENGAGED ok, in FAULT refused; a peak equal to the trigger demagnetizes */
+        CHECK(clutch_disengage(&c) == MP_ST_STATE);
+        clutch_init(&c, &p);
+        CHECK(clutch_disengage(&c) == MP_ST_OK);
+        c.par.p[CP_DEMAG_TRIGGER] = 700;
+        clutch_engage(&c);
+        int32_t i7[2] = {700, -3};
+        s.speed = 0;
+        clutch_step(&c, &s, 0, i7, o);
+        clutch_step(&c, &s, 0, i7, o);
+        CHECK(c.peak == 700 && clutch_disengage(&c) == MP_ST_OK && c.state == CL_DEMAG);
+        /* the routine ends when the amplitude falls below demag_min, not at it: 1000, 500, 250, 125 with
+         * min 125 run four half-cycles */
+        clutch_init(&c, &p);
+        c.par.p[CP_DEMAG_AMP] = 1000, c.par.p[CP_DEMAG_DECAY_Q15] = 16384, c.par.p[CP_DEMAG_HALF_TICKS] = 1;
+        c.par.p[CP_DEMAG_MIN] = 125;
+        clutch_demagnetize(&c);
+        int n = 0;
+        while (c.state == CL_DEMAG && n < 100) clutch_step(&c, &s, 0, z, o), n++;
+        CHECK(n == 4 && c.state == CL_DISENGAGED);
+    }
+    /* the application: STATS names chain 0; engage resets the chain; the timer tick builds the chain's
+     * inputs for chain 0 too */
+    {
+        uint8_t p[5] = {MP_CMD_STATS};
+        CHECK(request(MP_COMMAND, p, 5) && reply.type == MP_STATS && reply.payload[22] == CHAIN_PAPER_A);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) >= 0 && app_clutch()->state == CL_DISENGAGED);
+        CHECK(command(MP_CMD_SET_REF, 160) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        CHECK(sample(sensors(100, 0, 0), 150, &i0) == CL_ENGAGED && (int32_t)mp_get_u32(reply.payload + 18) == 1);
+        hal_sensors_t s = sensors(100, 0, 0);
+        app_timer_tick(&s);
+        CHECK(duty[0] == 3 * (160 - 100) && steps == 2); /* gain 3, ref 160 set by command */
+        /* a chain with its own coil loop: its duties while engaged */
+        stub_has_duty = 1;
+        CHECK(sample(sensors(100, 0, 0), 150, &i0) == CL_ENGAGED && i0 == 1234);
+        stub_has_duty = 0;
+        /* the energy reaction: the motor command while engaged; over -> both clutches at i_brake */
+        stub_motor = 1;
+        motor_sp = -1;
+        CHECK(sample(sensors(100, 0, 0), 150, &i0) == CL_ENGAGED && i0 == 150 && motor_sp == 777);
+        stub_over = 1;
+        CHECK(sample(sensors(100, 0, 0), 150, &i0) == CL_ENGAGED && i0 == 4000 &&
+              (int16_t)mp_get_u16(reply.payload + 8) == 4000 && motor_sp == 777);
+        stub_over = 0;
+        CHECK(command(MP_CMD_DISENGAGE, 0) == MP_ST_OK);
+        for (int n = 0; n < 100 && app_clutch()->state == CL_DEMAG; n++) sample(sensors(0, 0, 0), 0, &i0);
+        CHECK(sample(sensors(100, 0, 0), 150, &i0) == CL_DISENGAGED && motor_sp == 0);
+        stub_motor = 0;
+        /* telemetry every 2nd tick, handed over by the tick, sent by the main loop */
+        CHECK(command(MP_CMD_STREAM, 2) == MP_ST_OK);
+        int tele = 0;
+        for (int k = 0; k < 4; k++) {
+            sample(sensors(100, 0, 0), 150, &i0);
+            mp_rx_t r;
+            mp_frame_t f;
+            mp_rx_init(&r, 0);
+            for (size_t i = 0; i < tx_n; i++)
+                if (mp_rx_byte(&r, tx[i], &f) && f.type == MP_TELEMETRY) {
+                    tele++;
+                    CHECK(mp_get_u16(f.payload + 10) == 100);
+                }
+        }
+        CHECK(tele == 2);
+        CHECK(command(MP_CMD_STREAM, 0) == MP_ST_OK);
+        /* the SAMPLE watchdog: latched while engaged (or demagnetizing), ignored while disengaged */
+        stub_expired = 1;
+        app_poll();
+        CHECK(app_clutch()->state == CL_DISENGAGED);
+        CHECK(command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+        stub_expired = 1;
+        app_poll();
+        CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_SAMPLE_LOST);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_DEMAG, 0) == MP_ST_OK);
+        stub_expired = 1;
+        app_poll();
+        CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_SAMPLE_LOST);
+        CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK);
+    }
 }
 
 static void set_clutch_params(void)
@@ -453,6 +641,7 @@ int main(void)
         uint8_t p[5] = {MP_CMD_STATS};
         CHECK(request(MP_COMMAND, p, 5) && reply.type == MP_STATS && mp_get_u32(reply.payload + 4) == 1);
     }
+    mutant_killers();
     race_tests();
 
     /* the safe state: held in FAULT whatever the fault, outputs on outside it; a tick without a valid

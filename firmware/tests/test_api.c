@@ -97,5 +97,28 @@ int main(void)
     CHECK(mract_fx_sizeof(1) == sizeof(mract_fx_paper_a));
     CHECK(mract_fx_sizeof(99) == 0);
     printf("api: %d failures\n", failures);
+    /* paper-c and mract: null pointers and an uninitialised instance are errors whichever argument */
+    {
+        mract_fx_paper_c_params pc;
+        mract_fx_paper_c c, c0;
+        mract_fx_paper_c_out co;
+        const int32_t im[2] = {0, 0};
+        memset(&pc, 0, sizeof pc);
+        pc.enc_k = pc.inv_kt = pc.i_max = pc.inv_vsup = pc.v_sup = pc.lambda_max = 1;
+        memset(&c0, 0, sizeof c0);
+        CHECK(mract_fx_paper_c_init(&c, &pc) == MRACT_FX_OK);
+        CHECK(mract_fx_paper_c_step(&c, 0, 0, im, 0, &co) == MRACT_FX_OK);
+        CHECK(mract_fx_paper_c_step(NULL, 0, 0, im, 0, &co) == MRACT_FX_E_NULL);
+        CHECK(mract_fx_paper_c_step(&c, 0, 0, NULL, 0, &co) == MRACT_FX_E_NULL);
+        CHECK(mract_fx_paper_c_step(&c, 0, 0, im, 0, NULL) == MRACT_FX_E_NULL);
+        CHECK(mract_fx_paper_c_step(&c0, 0, 0, im, 0, &co) == MRACT_FX_E_NULL);
+        CHECK(mract_fx_paper_c_reset(NULL) == MRACT_FX_E_NULL && mract_fx_paper_c_reset(&c0) == MRACT_FX_E_NULL);
+        mract_fx_mract m0;
+        mract_fx_mract_out mo;
+        memset(&m0, 0, sizeof m0);
+        CHECK(mract_fx_mract_step(NULL, 0, 0, &mo) == MRACT_FX_E_NULL);
+        CHECK(mract_fx_mract_step(&m0, 0, 0, &mo) == MRACT_FX_E_NULL);
+        CHECK(mract_fx_mract_reset(NULL) == MRACT_FX_E_NULL && mract_fx_mract_reset(&m0) == MRACT_FX_E_NULL);
+    }
     return failures != 0;
 }

@@ -63,7 +63,7 @@ static void model(void)
         uint32_t *cr2 = raw(adcs[k] + 0x08u);
         if (*cr2 & ADC_CR2_JSWSTART) {
             *cr2 &= ~ADC_CR2_JSWSTART;
-            if (!adc_hang) *raw(adcs[k] + 0x00u) |= ADC_SR_JEOC;
+            if (!(adc_hang & (1 << k))) *raw(adcs[k] + 0x00u) |= ADC_SR_JEOC; /* bit k: ADC k+1 hung */
             conversions++;
         }
     }
@@ -420,13 +420,27 @@ int main(void)
     CHECK(!irq_masked);
     hal_idle(); /* nothing received: sleeps (WFI) with interrupts back on */
     CHECK(wfi == 1 && !irq_masked);
+    /* critical sections nest: interrupts come back on with the outermost enable only */
+    hal_irq_disable();
+    hal_irq_disable();
+    hal_irq_enable();
+    CHECK(irq_masked);
+    hal_irq_enable();
+    CHECK(!irq_masked);
 
     /* a hung ADC: the tick's wait ends, FAULT (ADC) with the outputs safe, the watchdog still kicked */
     CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
     set_adc(410, 2048, 1060);
     tick();
     CHECK(app_clutch()->state == CL_ENGAGED && bridge(0) == 4200 && (TIM_BDTR(TIM1) & TIM_BDTR_MOE));
-    adc_hang = 1;
+    adc_hang = 2; /* ADC2 alone (the torque amplifier) hung: the same fault */
+    tick();
+    CHECK(app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_ADC && safe_state());
+    CHECK(command(MP_CMD_CLEAR_FAULT, 0) == MP_ST_OK && command(MP_CMD_ENGAGE, 0) == MP_ST_OK);
+    adc_hang = 0;
+    tick();
+    CHECK(app_clutch()->state == CL_ENGAGED);
+    adc_hang = 3;
     kicks0 = kicks;
     tick();
     int adc_safe = app_clutch()->state == CL_FAULT && app_clutch()->fault == CF_ADC && safe_state();

@@ -324,6 +324,13 @@ def mract_edges(base: fx.MractParams) -> list[Case]:
            ("bad-map-order", R(base, h_up=bad_map)), ("bad-map-n", R(base, t_of_h=R(base.t_of_h, n=65))),
            ("bad-kp-f", R(base, kp_f=15)), ("bad-k-c-f", R(base, k_c_f=41)), ("bad-inv-1mf", R(base, inv_1mf=0)),
            ("bad-i-max", R(base, i_max=0))]
+    # one bad field at a time where the validator tests two in one condition (issue 18's C mutants)
+    bad_s, bad_sf = (fx.FxMap(base.h_up.n, list(base.h_up.y), list(base.h_up.x), list(base.h_up.s), list(base.h_up.s_f))
+                     for _ in range(2))
+    bad_s.s[0], bad_sf.s_f[0] = fx.M18 + 1, 41
+    bad += [("bad-map-slope", R(base, h_up=bad_s)), ("bad-map-slope-f", R(base, h_down=bad_sf)),
+            ("bad-hyst", R(base, hyst=2)), ("bad-creep", R(base, creep=2)), ("bad-ad", R(base, ad=-1)),
+            ("bad-f-c", R(base, f_c=fx.M18 + 1))]
     out += [run_case(name, fx.MractFx, p, []) for name, p in bad]
     return out
 
