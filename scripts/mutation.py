@@ -155,6 +155,8 @@ C_EQUIVALENT: dict[tuple[str, str, str], str] = {
     ("targets/app/clutch.c", "return (int16_t)(d > 32767 ? 32767 : d < -32767 ? -32767 : d);", "< -> <="): _SAT,
     ("targets/app/clutch.c", "return (int32_t)(i > 131071 ? 131071 : i < -131072 ? -131072 : i);", "> -> >="): _SAT,
     ("targets/app/clutch.c", "return (int32_t)(i > 131071 ? 131071 : i < -131072 ? -131072 : i);", "< -> <="): _SAT,
+    ("targets/app/clutch.c", "if (c->state != CL_DEMAG || c->fault == CF_NONE || f == CF_DRIVER) c->fault = f;",
+     "|| -> &&"): "(first ||) outside demagnetizing and FAULT the latched fault is always none",
     ("targets/app/app.c", "last.over = ran && last.has_motor && over;", "&& -> ||"):
         "chain_motor sets over only when it returns 1 (has_motor), so (ran && has_motor) || over is the same",
     ("targets/app/app.c", "return err ? (uint8_t)(MP_ST_PARAM_BASE + (err > 200 ? 200 : err)) : MP_ST_OK;", "> -> >="):
@@ -165,6 +167,10 @@ C_EQUIVALENT: dict[tuple[str, str, str], str] = {
         "in[n] (inside in[], read from inside the payload buffer) is written and never read",
     ("targets/stm32f4/hal_stm32f4.c", "volatile uint32_t *afr = pin < 8 ? &GPIO_AFRL(port) : &GPIO_AFRH(port);",
      "< -> <="): "no alternate-function pin is pin 8 (PE8 is a plain output)",
+    ("targets/stm32f4/hal_stm32f4.c", "int64_t w = w_q16 > MOTOR_FULL_SCALE_Q16 ? MOTOR_FULL_SCALE_Q16 : w_q16 < "
+     "-MOTOR_FULL_SCALE_Q16 ? -MOTOR_FULL_SCALE_Q16 : w_q16;", "> -> >="): _SAT,
+    ("targets/stm32f4/hal_stm32f4.c", "int64_t w = w_q16 > MOTOR_FULL_SCALE_Q16 ? MOTOR_FULL_SCALE_Q16 : w_q16 < "
+     "-MOTOR_FULL_SCALE_Q16 ? -MOTOR_FULL_SCALE_Q16 : w_q16;", "< -> <="): _SAT,
     ("targets/stm32f4/hal_stm32f4.c", "for (uint32_t n = 0; n < loops; n++)", "< -> <="):
         "one more poll of a bounded wait: timing only",
     ("targets/stm32f4/hal_stm32f4.c", "int32_t m = d < 0 ? -(int32_t)d : d;", "< -> <="): "d = 0: -0 = 0",

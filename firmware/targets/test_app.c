@@ -95,7 +95,7 @@ int chain_inputs(const hal_sensors_t *s, const int32_t i_meas[2], int32_t ref, i
 }
 /* off by default: the test chain commands no motor; stub_motor on, it stands for paper-c's: motor
  * command 777, `over` as stub_over, braking current 4000 */
-static int stub_motor, stub_over, stub_has_duty;
+static int stub_motor, stub_over, stub_has_duty, stub_wide; /* stub_wide: 12 outputs, as paper-c's */
 int chain_motor(int32_t *m, int *over, int32_t *i_brake)
 {
     if (!stub_motor) return 0;
@@ -116,6 +116,10 @@ int chain_step(const int32_t *in, int32_t *out, int32_t i_cmd[2], int16_t duty[2
     i_cmd[0] = out[0], i_cmd[1] = -out[0];
     duty[0] = 1234, duty[1] = -1234; /* a chain with its own coil loop (stub_has_duty) */
     *has_duty = stub_has_duty;
+    if (stub_wide) {
+        for (int k = 2; k < CHAIN_MAX_OUT; k++) out[k] = k;
+        return CHAIN_MAX_OUT;
+    }
     return 2;
 }
 
@@ -337,6 +341,14 @@ static void mutant_killers(void)
             if (f != t[k].f) ok = 0, printf("FAIL threshold case %u: fault %d, want %d\n", k, f, t[k].f);
         }
         CHECK(ok);
+        /* the encoder jump at -30 (equality): fine */
+        clutch_init(&c, &p);
+        clutch_engage(&c);
+        hal_sensors_t sj = {{15, 0}, {2048, 2048}, 0, 0};
+        clutch_step(&c, &sj, 0, z, o);
+        sj.speed = -30;
+        clutch_step(&c, &sj, 0, z, o);
+        CHECK(c.state == CL_ENGAGED);
         /* over-speed one beyond */
         clutch_init(&c, &p);
         clutch_engage(&c);
@@ -350,6 +362,10 @@ static void mutant_killers(void)
         s.speed = 40;
         clutch_step(&c, &s, 0, z, o);
         CHECK(c.state == CL_DEMAG && c.fault == CF_OVERSPEED);
+        s.torque = 400; /* a collision now: latched already, the first fault stays */
+        clutch_step(&c, &s, 0, z, o);
+        CHECK(c.state == CL_DEMAG && c.fault == CF_OVERSPEED && c.after_demag == CL_FAULT);
+        s.torque = 0;
         s.isense[0] = 2048 + 500;
         clutch_step(&c, &s, 0, z, o);
         CHECK(c.state == CL_FAULT && c.fault == CF_OVERSPEED);
@@ -397,6 +413,11 @@ static void mutant_killers(void)
         hal_sensors_t s = sensors(100, 0, 0);
         app_timer_tick(&s);
         CHECK(duty[0] == 3 * (160 - 100) && steps == 2); /* gain 3, ref 160 set by command */
+        /* the widest output vector (12 words) fills OUTPUT exactly */
+        stub_wide = 1;
+        CHECK(sample(sensors(100, 0, 0), 150, &i0) == CL_ENGAGED && reply.len == 14 + 4 * CHAIN_MAX_OUT &&
+              (int32_t)mp_get_u32(reply.payload + 14 + 4 * 11) == 11);
+        stub_wide = 0;
         /* a chain with its own coil loop: its duties while engaged */
         stub_has_duty = 1;
         CHECK(sample(sensors(100, 0, 0), 150, &i0) == CL_ENGAGED && i0 == 1234);
@@ -413,10 +434,10 @@ static void mutant_killers(void)
         for (int n = 0; n < 100 && app_clutch()->state == CL_DEMAG; n++) sample(sensors(0, 0, 0), 0, &i0);
         CHECK(sample(sensors(100, 0, 0), 150, &i0) == CL_DISENGAGED && motor_sp == 0);
         stub_motor = 0;
-        /* telemetry every 2nd tick, handed over by the tick, sent by the main loop */
-        CHECK(command(MP_CMD_STREAM, 2) == MP_ST_OK);
+        /* telemetry every 3rd tick, handed over by the tick, sent by the main loop */
+        CHECK(command(MP_CMD_STREAM, 3) == MP_ST_OK);
         int tele = 0;
-        for (int k = 0; k < 4; k++) {
+        for (int k = 0; k < 6; k++) {
             sample(sensors(100, 0, 0), 150, &i0);
             mp_rx_t r;
             mp_frame_t f;
