@@ -20,6 +20,8 @@ MUTANTS = {  # name: (source line as written, mutated, vector file, boundary cas
     "map-inverse <= -> <": ("            if self.y[j] <= w:", "            if self.y[j] < w:", "mract", "map-breakpoints"),
     "hysteresis > -> >=": ("            if self.dv > p.dv_th:", "            if self.dv >= p.dv_th:", "mract",
                            "hysteresis-at-threshold"),
+    "hysteresis falling < -> <=": ("            elif self.dv < -p.dv_th:", "            elif self.dv <= -p.dv_th:",
+                                   "mract", "hysteresis-at-threshold-falling"),
     "over > -> >=": ("int(e_k > p.lambda_max)", "int(e_k >= p.lambda_max)", "paper-c", "over-at-equality"),
 }
 

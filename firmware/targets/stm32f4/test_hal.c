@@ -420,6 +420,16 @@ int main(void)
     CHECK(!irq_masked);
     hal_idle(); /* nothing received: sleeps (WFI) with interrupts back on */
     CHECK(wfi == 1 && !irq_masked);
+    /* every frame the device sent arrived whole: no stray byte between frames */
+    CHECK(host_rx.cnt.truncated == 0 && host_rx.cnt.malformed == 0 && host_rx.cnt.crc == 0);
+    /* a receive interrupt while the transmitter is busy (TXE clear) does not write DR */
+    hal_uart_write((const uint8_t *)"\x7e\x7e", 2);
+    USART_SR(USART1) = USART_SR_RXNE;
+    USART_DR(USART1) = 0x41u;
+    USART1_IRQHandler();
+    CHECK(USART_DR(USART1) == 0x41u && (USART_CR1(USART1) & USART_CR1_TXEIE));
+    (void)hal_uart_getc();
+    drain();
     /* critical sections nest: interrupts come back on with the outermost enable only */
     hal_irq_disable();
     hal_irq_disable();

@@ -120,9 +120,40 @@ def fuzz(build: Path, seconds: float, corpus: Path) -> dict:
     for i, (_, _, wire) in enumerate(frame_vectors._cases()):
         (seeds / f"vector-{i:02d}").write_bytes(bytes((1,)) + wire)  # first byte odd: replay check on
     (corpus / "app").mkdir(parents=True, exist_ok=True)
+    for chain, data in app_seeds().items():
+        (corpus / "app" / f"seed-{chain}").write_bytes(data)
     s = max(1, int(round(seconds)))
     return {"execs": _run_fuzzer(build / "fuzz_parser", s, seeds),
             "app_execs": _run_fuzzer(build / "fuzz_app", max(1, s // 2), corpus / "app"), "seconds": s}
+
+
+def app_seeds(rows: int = 20) -> dict[str, bytes]:
+    """fuzz_app inputs that reach an engaged chain: per chain, its first golden-vector case's block as
+    PARAM frames, COMMIT, ENGAGE, then `rows` SAMPLEs of that case's inputs (fuzz_app.c's layout:
+    [type selector, length, payload], selectors PARAM 0, COMMIT 1, COMMAND 2, SAMPLE 3)."""
+    from mract.vectors.format import read
+
+    def item(sel: int, payload: bytes) -> bytes:
+        return bytes((sel, len(payload))) + payload
+
+    out = {}
+    for name in ("paper-a", "mract", "paper-c", "coil"):
+        vf = read(VECTORS / f"{name}.txt")
+        case = next(c for c in vf.cases if c.init == 0 and c.rows)
+        words: list[int] = []
+        for v in case.params.values():
+            words.extend(v if isinstance(v, (list, tuple)) else [v])
+        chain = F.CHAINS[name]
+        data = b""
+        for k in range(0, len(words), 10):
+            part = words[k:k + 10]
+            data += item(0, bytes((chain, len(part))) + b"".join(struct.pack("<Hi", k + j, int(w))
+                                                                   for j, w in enumerate(part)))
+        data += item(1, bytes((chain,))) + item(2, F.command_payload(F.CMD_ENGAGE))
+        for t, (ins, _) in enumerate(case.rows[:rows]):
+            data += item(3, F.sample_payload(t, list(ins)))
+        out[name] = data
+    return out
 
 
 class Injector:

@@ -365,7 +365,21 @@ def mract_boundaries(base: fx.MractParams) -> list[Case]:
     strict = run_case("hysteresis-at-threshold-minus-1", fx.MractFx, R(base, dv_th=th - 1), ins)
     if case.rows[r][1] == strict.rows[r][1]:
         raise RuntimeError("mract boundary: the branch switch at dv == dv_th does not change the output")
-    return out + [case]
+    # the falling side: rising (the reset state), a hold, then a slow fall; dv_th = -(dv's first
+    # negative value), so `dv < -dv_th` is false exactly there (h_up stays one tick more)
+    ins_f = [(mid, hi)] * 60 + [(mid, hi - k * ((hi - lo) // 400)) for k in range(1, 100)]
+    probe = fx.MractFx(base)
+    dvs = []
+    for i in ins_f:
+        probe.row(*i)
+        dvs.append(probe.dv)
+    r = next(k for k in range(60, len(ins_f)) if dvs[k] < 0)
+    th = -dvs[r]
+    fall = run_case("hysteresis-at-threshold-falling", fx.MractFx, R(base, dv_th=th), ins_f)
+    strict = run_case("hysteresis-at-threshold-falling-minus-1", fx.MractFx, R(base, dv_th=th - 1), ins_f)
+    if th < 1 or any(d > th for d in dvs[1:r]) or fall.rows[r][1] == strict.rows[r][1]:
+        raise RuntimeError("mract boundary: the falling switch at dv == -dv_th does not change the output")
+    return out + [case, fall]
 
 
 def mract_file(duration_s: float = MRACT_S) -> VectorFile:
