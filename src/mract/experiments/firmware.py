@@ -15,8 +15,9 @@
    replayed and malformed frames between the samples. `frames_rejected` is what the device counted;
    the device's outputs over that run must equal the Python oracle replayed on the same samples (an
    injected frame that had been acted on would change them, or disengage the clutch).
-   `instructions_per_step` is the largest count of one chain step seen in closed loop (these runs and
-   the chains' closed-loop vector cases);
+   `instructions_per_step` is the largest count of one chain step seen anywhere: every vector row run
+   and the closed loop; `instructions_per_step_closed_loop` the largest in closed loop only (these runs
+   and the chains' closed-loop vector cases);
    `closed_loop_diff_vs_float` the largest closed-loop differences from the float hall-pid run (same
    plant, reference and noise): measured torque (N m) and current command (A).
 7. `properties_proved`: the z3 bit-vector proofs of `mract.fx.proofs` (output bounds of the chains
@@ -336,7 +337,12 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
         "flash_bytes": size["stm32f4"]["flash_bytes"], "ram_bytes": size["stm32f4"]["ram_bytes"],
         "flash_target_bytes": FLASH_TARGET, "ram_target_bytes": RAM_TARGET,
         "size": size,
-        "instructions_per_step": _insns_per_step(chains, insns, fil_chains),
+        # issue 18: the largest count over every vector row run and the closed loop (the closed-loop
+        # figure alone: instructions_per_step_closed_loop)
+        "instructions_per_step": {c: max(v for v in (n, chains.get(c, {}).get("max_step_insns")) if v is not None)
+                                  if n is not None else None
+                                  for c, n in _insns_per_step(chains, insns, fil_chains).items()},
+        "instructions_per_step_closed_loop": _insns_per_step(chains, insns, fil_chains),
         "instructions_per_step_targets": INSN_TARGETS,
         "instructions_per_step_vectors_max": {c: v["max_step_insns"] for c, v in chains.items()},
         "max_abs_diff_vs_float": lib["max_abs_diff_vs_float"], "estimate_bound_Nm": lib["estimate_bound_Nm"],
