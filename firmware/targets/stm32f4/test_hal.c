@@ -430,6 +430,22 @@ int main(void)
     CHECK(USART_DR(USART1) == 0x41u && (USART_CR1(USART1) & USART_CR1_TXEIE));
     (void)hal_uart_getc();
     drain();
+    /* the TX queue (512 bytes, one slot kept free) takes 511 queued bytes and refuses a frame that would
+     * fill it: the 511 come out, nothing is lost by the queue looking empty */
+    {
+        static uint8_t big[511];
+        memset(big, 0x55, sizeof big);
+        hal_uart_write(big, sizeof big);
+        hal_uart_write(big, 1);
+        int n = 0;
+        USART_SR(USART1) = USART_SR_TXE;
+        for (int guard = 0; guard < 2000 && (USART_CR1(USART1) & USART_CR1_TXEIE); guard++) {
+            USART_DR(USART1) = 0x100u;
+            USART1_IRQHandler();
+            n += USART_DR(USART1) < 0x100u;
+        }
+        CHECK(n == 511);
+    }
     /* critical sections nest: interrupts come back on with the outermost enable only */
     hal_irq_disable();
     hal_irq_disable();
