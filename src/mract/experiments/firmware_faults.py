@@ -10,7 +10,7 @@ ticks and then the fault:
   hall-out-of-range the Hall code 4095 (paper-a's input 0)
   hall-stuck        the Hall code frozen at its last healthy value
   encoder-jump      paper-c's encoder count jumps by 5000 counts in one tick
-  sample-lost       no SAMPLE for 3 x the 300 ms timeout (QEMU's TIM3 watchdog), then one
+  sample-lost       no SAMPLE for GAP_S = 2 s, 6.7 x the 300 ms timeout (QEMU TIM3 watchdog), then one
   driver-fault      the SAMPLE's nFAULT word
   hard-fault        the test build's COMMAND 10 (an undefined instruction: HardFault); its own QEMU
   hung-adc          host only (QEMU has no ADC): stm32f4/test_hal.c's fake ADC never ends a
@@ -45,6 +45,7 @@ TIMEOUT_MS = 300
 # hall stuck ticks, encoder jump, sample timeout
 CLUTCH = [10 ** 6, 10 ** 6, 1, ZERO, 500, 1, 16384, 1, 1, INT32_MAX, 0, 256, 50, 4000, 3, 200, TIMEOUT_MS]
 ONSET, WINDOW, MAX_TICKS = 8, 6, 2
+GAP_S = 2.0  # the SAMPLE gap: 6.7 x the timeout (QEMU advances idle virtual time with real time)
 NEUTRAL = [ZERO, ZERO, 0]  # the SAMPLE's extra words: isense0, isense1, nFAULT
 
 
@@ -100,7 +101,7 @@ def paper_a_cases(dev, words: list[int], ref_q: int) -> dict:
          "hall-stuck": _case(dev, "paper-a", words, lambda k: with_extra(_hall(min(k, ONSET - 1)))),
          "driver-fault": _case(dev, "paper-a", words, lambda k: with_extra(_hall(k), [ZERO, ZERO, int(k >= ONSET)])),
          "sample-lost": _case(dev, "paper-a", words, lambda k: with_extra(_hall(k)),
-                              before=lambda k: time.sleep(3 * TIMEOUT_MS / 1e3) if k == ONSET else None)}
+                              before=lambda k: time.sleep(GAP_S) if k == ONSET else None)}
     # negative control: the same over-current with the firmware's limit beyond the ADC's range
     blind = list(CLUTCH)
     blind[4] = 10 ** 6
