@@ -157,8 +157,6 @@ C_EQUIVALENT: dict[tuple[str, str, str], str] = {
     ("targets/app/clutch.c", "return (int32_t)(i > 131071 ? 131071 : i < -131072 ? -131072 : i);", "< -> <="): _SAT,
     ("targets/app/clutch.c", "if (c->state != CL_DEMAG || c->fault == CF_NONE || f == CF_DRIVER) c->fault = f;",
      "|| -> &&"): "(first ||) outside demagnetizing and FAULT the latched fault is always none",
-    ("targets/app/app.c", "last.over = ran && last.has_motor && over;", "&& -> ||"):
-        "chain_motor sets over only when it returns 1 (has_motor), so (ran && has_motor) || over is the same",
     ("targets/app/app.c", "return err ? (uint8_t)(MP_ST_PARAM_BASE + (err > 200 ? 200 : err)) : MP_ST_OK;", "> -> >="):
         _SAT,
     ("targets/app/app.c", "case MP_CMD_STREAM: telemetry_every = arg > 0 ? (uint32_t)arg : 0; return MP_ST_OK;",
