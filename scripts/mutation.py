@@ -9,7 +9,16 @@ lookups) sees it; then the target's tests run in-process with pytest (-x) and th
 is put back. Kernel targets run with NUMBA_DISABLE_JIT=1 (the jitted functions are plain Python),
 so a mutant costs its tests, not a compilation.
 
-Usage: python scripts/mutation.py [--target clutch|mechanics|kernel] [--json out.json]
+The C sources (`--target c`, issue 18): every relational and logical operator of the firmware's
+safety logic (the clutch state machine, the application, the STM32 register layer) and of paper C's
+and the mract chain's library code is swapped (< <=, > >=, == !=, && ||), one mutant at a time, in a
+copy of the tree; a mutant is killed when a test fails or hangs: the application's host test
+(test_app), the register layer's (test_hal) and, for the library, CTest's golden vectors (paper-c,
+mract) and API test. A mutant that does not compile is counted apart (stillborn). Equivalent
+mutants are listed and justified in docs/testing.md; the kill rate is given raw and over the
+non-equivalent ones. Minutes; not part of `make test`.
+
+Usage: python scripts/mutation.py [--target clutch|mechanics|kernel|c] [--json out.json]
 Prints one line per surviving mutant and a summary; JSON last.
 """
 
@@ -121,11 +130,244 @@ def run_target(name: str) -> dict:
             "kill_rate": killed / total if total else None}
 
 
+# ---------------------------------------------------------------------------------------------
+# C sources
+
+C_SOURCES = {  # file (relative to firmware/): the tests that must catch its mutants
+    "targets/app/clutch.c": ("app", "hal"),
+    "targets/app/app.c": ("app", "hal"),
+    "targets/stm32f4/hal_stm32f4.c": ("hal",),
+    "src/mract_fx_paper_c.c": ("lib",),
+    "src/mract_fx_mract.c": ("lib",),
+}
+# docs/testing.md, "C mutants": (file, line text stripped, mutation) judged equivalent, with the reason there
+_SAT = "the value at the bound is the bound either way"
+C_EQUIVALENT: dict[tuple[str, str, str], str] = {
+    ("targets/app/clutch.c", "static int32_t iabs(int32_t v) { return v < 0 ? (v == INT32_MIN ? INT32_MAX : -v) : v; }",
+     "< -> <="): "v = 0: -0 = 0",
+    ("targets/app/clutch.c", "if (iabs(i_ctrl[k]) > c->peak) c->peak = iabs(i_ctrl[k]);", "> -> >="):
+        "equal: assigns the value it already has",
+    ("targets/app/clutch.c", "int64_t d = p >= 0 ? (p + (1 << 13)) >> 14 : -((-p + (1 << 13)) >> 14);", ">= -> >"):
+        "p = 0 rounds to 0 on both branches",
+    ("targets/app/clutch.c", "int64_t i = p >= 0 ? (p + (1 << 7)) >> 8 : -((-p + (1 << 7)) >> 8);", ">= -> >"):
+        "p = 0 rounds to 0 on both branches",
+    ("targets/app/clutch.c", "return (int16_t)(d > 32767 ? 32767 : d < -32767 ? -32767 : d);", "> -> >="): _SAT,
+    ("targets/app/clutch.c", "return (int16_t)(d > 32767 ? 32767 : d < -32767 ? -32767 : d);", "< -> <="): _SAT,
+    ("targets/app/clutch.c", "return (int32_t)(i > 131071 ? 131071 : i < -131072 ? -131072 : i);", "> -> >="): _SAT,
+    ("targets/app/clutch.c", "return (int32_t)(i > 131071 ? 131071 : i < -131072 ? -131072 : i);", "< -> <="): _SAT,
+    ("targets/app/clutch.c", "if (c->state != CL_DEMAG || c->fault == CF_NONE || f == CF_DRIVER) c->fault = f;",
+     "|| -> &&"): "(first ||) outside demagnetizing and FAULT the latched fault is always none",
+    ("targets/app/app.c", "return err ? (uint8_t)(MP_ST_PARAM_BASE + (err > 200 ? 200 : err)) : MP_ST_OK;", "> -> >="):
+        _SAT,
+    ("targets/app/app.c", "case MP_CMD_STREAM: telemetry_every = arg > 0 ? (uint32_t)arg : 0; return MP_ST_OK;",
+     "> -> >="): "arg = 0 gives 0 both ways",
+    ("targets/app/app.c", "for (int k = 0; k < n; k++) in[k] = mp_get_i32(f->payload + 4 + 4 * k);", "< -> <="):
+        "in[n] (inside in[], read from inside the payload buffer) is written and never read",
+    ("targets/stm32f4/hal_stm32f4.c", "volatile uint32_t *afr = pin < 8 ? &GPIO_AFRL(port) : &GPIO_AFRH(port);",
+     "< -> <="): "no alternate-function pin is pin 8 (PE8 is a plain output)",
+    ("targets/stm32f4/hal_stm32f4.c", "int64_t w = w_q16 > MOTOR_FULL_SCALE_Q16 ? MOTOR_FULL_SCALE_Q16 : w_q16 < "
+     "-MOTOR_FULL_SCALE_Q16 ? -MOTOR_FULL_SCALE_Q16 : w_q16;", "> -> >="): _SAT,
+    ("targets/stm32f4/hal_stm32f4.c", "int64_t w = w_q16 > MOTOR_FULL_SCALE_Q16 ? MOTOR_FULL_SCALE_Q16 : w_q16 < "
+     "-MOTOR_FULL_SCALE_Q16 ? -MOTOR_FULL_SCALE_Q16 : w_q16;", "< -> <="): _SAT,
+    ("targets/stm32f4/hal_stm32f4.c", "for (uint32_t n = 0; n < loops; n++)", "< -> <="):
+        "one more poll of a bounded wait: timing only",
+    ("targets/stm32f4/hal_stm32f4.c", "int32_t m = d < 0 ? -(int32_t)d : d;", "< -> <="): "d = 0: -0 = 0",
+    ("targets/stm32f4/hal_stm32f4.c", "GPIO_BSRR(GPIOE) = d0 < 0 ? (1u << 8) : (1u << (8 + 16));", "< -> <="):
+        "at zero duty EN is low and the DRV8874 brakes low-side whatever PH is",
+    ("targets/stm32f4/hal_stm32f4.c", "GPIO_BSRR(GPIOE) = d1 < 0 ? (1u << 10) : (1u << (10 + 16));", "< -> <="):
+        "at zero duty EN is low and the DRV8874 brakes low-side whatever PH is",
+    ("src/mract_fx_paper_c.c", "mag = fx_sat32(torque < 0 ? -(int64_t)torque : torque);", "< -> <="): "-0 = 0",
+    ("src/mract_fx_paper_c.c", "extra = mag <= p->deadband ? 0", "<= -> <"): "at mag = deadband the extra is k 0 = 0",
+    ("src/mract_fx_paper_c.c", "if (drive > p->i_max) drive = p->i_max;", "> -> >="): _SAT,
+    ("src/mract_fx_paper_c.c", "out->i_ref[0] = torque >= 0 ? drive : p->bias;", ">= -> >"):
+        "torque = 0: drive = min(bias + 0, i_max) = bias, so both clutches get bias either way",
+    ("src/mract_fx_paper_c.c", "out->i_ref[1] = torque >= 0 ? p->bias : drive;", ">= -> >"):
+        "torque = 0: drive = bias (see i_ref[0])",
+    ("src/mract_fx_mract.c", "code = hall_code < 0 ? 0 : (hall_code > top ? top : hall_code);", "< -> <="): _SAT,
+    ("src/mract_fx_mract.c", "code = hall_code < 0 ? 0 : (hall_code > top ? top : hall_code);", "> -> >="): _SAT,
+    ("src/mract_fx_mract.c", "r = t_ref < p->t_lo ? p->t_lo : (t_ref > p->t_hi ? p->t_hi : t_ref); /* 1 */", "< -> <="):
+        _SAT,
+    ("src/mract_fx_mract.c", "r = t_ref < p->t_lo ? p->t_lo : (t_ref > p->t_hi ? p->t_hi : t_ref); /* 1 */", "> -> >="):
+        _SAT,
+    ("src/mract_fx_mract.c", "i_ff = i_ff < -p->i_max ? -p->i_max : (i_ff > p->i_max ? p->i_max : i_ff);", "< -> <="):
+        _SAT,
+    ("src/mract_fx_mract.c", "i_ff = i_ff < -p->i_max ? -p->i_max : (i_ff > p->i_max ? p->i_max : i_ff);", "> -> >="):
+        _SAT,
+}
+_C_OPS = [(r"(?<![<>=!])<=(?!=)", "<="), (r">=", ">="), (r"==", "=="), (r"!=", "!="), (r"&&", "&&"), (r"\|\|", "||"),
+          (r"(?<![<\-])<(?![<=])", "<"), (r"(?<![>\-])>(?![>=])", ">")]
+_C_SWAP = {"<=": "<", "<": "<=", ">=": ">", ">": ">=", "==": "!=", "!=": "==", "&&": "||", "||": "&&"}
+
+
+def _code_spans(line: str, in_comment: bool):
+    """The parts of a C line outside comments and string literals: [(start, end)], still-in-comment."""
+    spans, i, start = [], 0, 0
+    while i < len(line):
+        if in_comment:
+            j = line.find("*/", i)
+            if j < 0:
+                return spans, True
+            i = start = j + 2
+            in_comment = False
+        elif line.startswith("/*", i):
+            spans.append((start, i))
+            in_comment = True
+            i += 2
+        elif line.startswith("//", i):
+            spans.append((start, i))
+            return spans, False
+        elif line[i] == '"':
+            spans.append((start, i))
+            j = line.find('"', i + 1)
+            i = start = (j + 1) if j >= 0 else len(line)
+        else:
+            i += 1
+    spans.append((start, len(line)))
+    return spans, in_comment
+
+
+def c_mutants(text: str):
+    """(line index, column, operator, replacement) of every operator swap outside comments, strings
+    and preprocessor lines."""
+    import re
+
+    out, in_comment = [], False
+    for n, line in enumerate(text.splitlines()):
+        if line.lstrip().startswith("#"):
+            continue
+        spans, in_comment_after = _code_spans(line, in_comment)
+        in_comment = in_comment_after
+        for a, b in spans:
+            seg = line[a:b]
+            taken = set()
+            for pat, op in _C_OPS:
+                for m in re.finditer(pat, seg):
+                    if m.start() in taken:
+                        continue
+                    taken.update(range(m.start(), m.end()))
+                    out.append((n, a + m.start(), op, _C_SWAP[op]))
+    return sorted(out)
+
+
+# the application's tests run under ASan + UBSan as in `make test` (an out-of-bounds loop bound is caught)
+SAN = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
+
+
+def _c_configs(tree: Path) -> dict:
+    """Per test: (compiler flags, its sources, the commands that run it)."""
+    fw = tree / "firmware"
+    tg = fw / "targets"
+    inc = [f"-I{tg / 'app'}", f"-I{fw / 'protocol'}", f"-I{fw / 'include'}", f"-I{tg / 'stm32f4'}"]
+    lib = sorted(fw / "src" / p.name for p in (ROOT / "firmware" / "src").glob("*.c"))
+    app = [tg / "app" / "app.c", tg / "app" / "clutch.c", fw / "protocol" / "mract_proto.c"]
+    t = fw / "tests"
+    return {
+        "app": (inc + SAN + ["-DAPP_LOCKSTEP=1", "-DAPP_RACE_HOOK=1"], [tg / "test_app.c", *app], [[]]),
+        "hal": (inc + SAN + ["-DMRACT_FAKE_REGS=1"], [tg / "stm32f4" / "test_hal.c", tg / "stm32f4" / "hal_stm32f4.c",
+                                                tg / "app" / "chain.c", *app, *lib], [[]]),
+        "lib": ([f"-I{fw / 'include'}"], [t / "test_vectors.c", t / "vectors.c", t / "chains.c", *lib],
+                [["paper-c", str(tree / "vectors" / "paper-c.txt")], ["mract", str(tree / "vectors" / "mract.txt")]]),
+        "api": ([f"-I{fw / 'include'}"], [t / "test_api.c", *lib], [[]]),
+    }
+
+
+def _c_tests(tree: Path, which: tuple[str, ...], build: Path, changed: Path | None = None) -> bool:
+    """True when every test of `which` passes on the tree (a compile error raises CalledProcessError).
+    Objects are cached per test; only `changed` (the mutated file) is recompiled."""
+    configs = _c_configs(tree)
+    which = tuple(which) + (("api",) if "lib" in which else ())
+    for name in which:
+        flags, sources, runs = configs[name]
+        objs = []
+        for src in sources:
+            obj = build / name / (src.stem + ".o")
+            obj.parent.mkdir(parents=True, exist_ok=True)
+            if not obj.exists() or src == changed:
+                subprocess.run(["cc", "-std=gnu99", "-O1", "-w", *flags, "-c", str(src), "-o", str(obj)], check=True,
+                               capture_output=True)
+            objs.append(str(obj))
+        exe = build / name / "test"
+        subprocess.run(["cc", *objs, *(SAN if SAN[0] in flags else []), "-o", str(exe)], check=True,
+                       capture_output=True)
+        for args in runs:
+            try:
+                if subprocess.run([str(exe), *args], capture_output=True, timeout=20).returncode != 0:
+                    return False
+            except subprocess.TimeoutExpired:
+                return False
+    return True
+
+
+def run_c() -> dict:
+    import shutil
+    import tempfile
+
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        tree, build = Path(tmp) / "tree", Path(tmp) / "build"
+        build.mkdir()
+        shutil.copytree(ROOT / "firmware", tree / "firmware")
+        shutil.copytree(ROOT / "vectors", tree / "vectors")
+        results = []
+        for rel, which in C_SOURCES.items():
+            path = tree / "firmware" / rel
+            original = path.read_text()
+            if not _c_tests(tree, which, build):
+                raise SystemExit(f"c: the tests fail on the unmutated {rel}")
+            lines = original.splitlines(keepends=True)
+            killed, survived, stillborn, equivalent = 0, [], 0, []
+            for n, col, op, new in c_mutants(original):
+                mutated = lines[:n] + [lines[n][:col] + new + lines[n][col + len(op):]] + lines[n + 1:]
+                path.write_text("".join(mutated))
+                key = (rel, lines[n].strip(), f"{op} -> {new}")
+                try:
+                    ok = _c_tests(tree, which, build, changed=path)
+                except subprocess.CalledProcessError:
+                    stillborn += 1
+                    continue
+                finally:
+                    path.write_text(original)
+                    for w in which:  # the mutated object must not stay in the cache
+                        (build / w / (path.stem + ".o")).unlink(missing_ok=True)
+                    if "lib" in which:
+                        (build / "api" / (path.stem + ".o")).unlink(missing_ok=True)
+                if not ok:
+                    killed += 1
+                elif key in C_EQUIVALENT:
+                    equivalent.append(f"{rel}:{n + 1}: {op} -> {new}  ({C_EQUIVALENT[key]})")
+                else:
+                    survived.append(f"{rel}:{n + 1}: {op} -> {new}  in: {lines[n].strip()}")
+                    print("  survived: " + survived[-1], flush=True)
+            results.append({"file": rel, "tests": list(which), "killed": killed, "survived": survived,
+                            "equivalent": equivalent, "stillborn": stillborn})
+            print(f"{rel}: {killed} killed, {len(survived)} survived, {len(equivalent)} equivalent, "
+                  f"{stillborn} stillborn", flush=True)
+    killed = sum(r["killed"] for r in results)
+    surv = sum(len(r["survived"]) for r in results)
+    eq = sum(len(r["equivalent"]) for r in results)
+    total = killed + surv + eq
+    return {"target": "c", "mutants": total, "killed": killed, "equivalent": eq, "survived_count": surv,
+            "survived": [s for r in results for s in r["survived"]],
+            "kill_rate": killed / total if total else None,
+            "kill_rate_non_equivalent": killed / (killed + surv) if killed + surv else None,
+            "files": results, "wall_s": time.perf_counter() - start}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--target", choices=sorted(TARGETS))
+    ap.add_argument("--target", choices=sorted(TARGETS) + ["c"])
     ap.add_argument("--json", type=Path, help="also write the results here")
     args = ap.parse_args()
+    if args.target == "c":
+        result = run_c()
+        for line in result["survived"]:
+            print("  survived: " + line)
+        print(f"c: {result['killed']}/{result['mutants']} killed (raw {100 * result['kill_rate']:.1f} %, "
+              f"non-equivalent {100 * result['kill_rate_non_equivalent']:.1f} %)")
+        if args.json:
+            args.json.write_text(json.dumps(result, indent=1))
+        print("RESULT " + json.dumps(result))
+        return
     if args.target:  # one target in this process
         if args.target == "kernel":
             # mutants of jitted functions reach their callers only with the JIT off; numba reads this at

@@ -19,12 +19,14 @@
 
 enum mp_type {
     MP_PING = 0x01, MP_PARAM = 0x02, MP_COMMIT = 0x03, MP_COMMAND = 0x04, MP_SAMPLE = 0x05,
-    MP_ACK = 0x81, MP_OUTPUT = 0x82, MP_TELEMETRY = 0x83, MP_STATS = 0x84
+    MP_ACK = 0x81, MP_OUTPUT = 0x82, MP_TELEMETRY = 0x83, MP_STATS = 0x84,
+    MP_ACTUATORS = 0x85 /* u32 tick, i32 motor set-point (Q15.16 rad/s), i32 i0, i1 applied (Q3.14 A), u8 over, 3 pad */
 };
 
 enum mp_command {
     MP_CMD_ENGAGE = 1, MP_CMD_DISENGAGE, MP_CMD_DEMAG, MP_CMD_CLEAR_FAULT, MP_CMD_SET_REF, MP_CMD_STATS,
-    MP_CMD_STREAM, MP_CMD_HALT, MP_CMD_SET_AUX
+    MP_CMD_STREAM, MP_CMD_HALT, MP_CMD_SET_AUX,
+    MP_CMD_TEST_CRASH /* test builds only (APP_TEST_COMMANDS, the QEMU image): a HardFault */
 };
 
 enum mp_status {

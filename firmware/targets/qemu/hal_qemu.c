@@ -11,10 +11,12 @@
 #include "stm32f4_regs.h"
 
 static int16_t duty[2];
+static int32_t motor_q16; /* the motor set-point (reported by the application in ACTUATORS) */
+static volatile int outputs_on = 0; /* the safe state's stand-in: QEMU has no TIM1 or bridge pins */
 static volatile uint8_t rx_buf[256];
 static volatile uint8_t rx_head, rx_tail; /* uint8_t indices wrap with the 256-byte buffer */
 
-void hal_init(void)
+int hal_init(void)
 {
     USART_CR1(USART1) = USART_CR1_UE | USART_CR1_TE | USART_CR1_RE | USART_CR1_RXNEIE;
     NVIC_ISER(IRQ_USART1 / 32) = 1u << (IRQ_USART1 % 32);
@@ -22,10 +24,63 @@ void hal_init(void)
     TIM_ARR(TIM2) = 0xFFFFFFFFu;
     TIM_EGR(TIM2) = 1u; /* load the prescaler */
     TIM_CR1(TIM2) = TIM_CR1_CEN;
+    hal_safe_state();
+    return HAL_BOOT_OK;
+}
+
+void hal_safe_state(void)
+{
+    duty[0] = duty[1] = 0;
+    motor_q16 = 0;
+    outputs_on = 0;
+}
+
+void hal_outputs_on(void) { outputs_on = 1; }
+
+void hal_set_motor_speed(int32_t w_q16) { motor_q16 = outputs_on ? w_q16 : 0; }
+
+/* TIM3 as the SAMPLE watchdog, counting QEMU's 1 GHz virtual clock undivided (QEMU 7.2's timer model
+ * mis-times its alarm with a prescaler; its registers are 32-bit), ARR = 10^6 counts per ms; every
+ * SAMPLE restarts it (one-pulse mode: it stops after expiring). */
+static volatile int sample_expired;
+
+void hal_sample_watchdog(uint32_t ms)
+{
+    TIM_CR1(TIM3) = 0;
+    TIM_SR(TIM3) = 0;
+    if (ms == 0) return;
+    TIM_PSC(TIM3) = 0u;
+    TIM_ARR(TIM3) = 1000000u * (ms > 4000u ? 4000u : ms);
+    TIM_CNT(TIM3) = 0;
+    TIM_DIER(TIM3) = 1u;
+    NVIC_ISER(IRQ_TIM3 / 32) = 1u << (IRQ_TIM3 % 32);
+    TIM_CR1(TIM3) = TIM_CR1_CEN | TIM_CR1_OPM;
+}
+
+int hal_sample_expired(void)
+{
+    if (!sample_expired) return 0;
+    sample_expired = 0;
+    return 1;
+}
+
+void TIM3_IRQHandler(void)
+{
+    TIM_SR(TIM3) = 0;
+    TIM_CR1(TIM3) = 0;
+    hal_safe_state();
+    sample_expired = 1;
+}
+
+void hal_panic(void)
+{
+    hal_irq_disable();
+    hal_safe_state();
 }
 
 void hal_set_duty(int16_t d0, int16_t d1)
 {
+    if (!outputs_on) d0 = d1 = 0;
     duty[0] = d0;
     duty[1] = d1;
 }

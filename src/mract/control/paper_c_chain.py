@@ -1,4 +1,4 @@
-"""Paper C's firmware chain in floating point: the float twin of `fixed_point.PaperCFx`.
+"""Paper C's firmware chain in floating point: the float twin of `fx.oracle.PaperCFx`.
 
 Per 1 kHz tick, as the STM32F407 firmware of paper C runs it:
 

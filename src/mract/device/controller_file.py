@@ -96,7 +96,7 @@ def load(path: str | Path) -> tuple[str, list[int], list[int] | None]:
 
 
 def dumps(chain: str, params, header: str = "") -> str:
-    """A controller.toml for a parameter dataclass (e.g. fixed_point.PaperAParams; MractParams'
+    """A controller.toml for a parameter dataclass (e.g. fx.oracle.PaperAParams; MractParams'
     maps as their flattened fields)."""
     lines = [f"# {s}" for s in header.splitlines()] + [f'chain = "{chain}"', "", "[params]"]
     for name, v in params.to_dict().items():  # field order; the mract chain's maps flattened

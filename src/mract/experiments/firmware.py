@@ -15,10 +15,17 @@
    replayed and malformed frames between the samples. `frames_rejected` is what the device counted;
    the device's outputs over that run must equal the Python oracle replayed on the same samples (an
    injected frame that had been acted on would change them, or disengage the clutch).
-   `instructions_per_step` is the largest count of one chain step seen in closed loop (these runs and
-   the chains' closed-loop vector cases);
+   `instructions_per_step` is the largest count of one chain step seen anywhere: every vector row run
+   and the closed loop; `instructions_per_step_closed_loop` the largest in closed loop only (these runs
+   and the chains' closed-loop vector cases);
    `closed_loop_diff_vs_float` the largest closed-loop differences from the float hall-pid run (same
    plant, reference and noise): measured torque (N m) and current command (A).
+7. `properties_proved`: the z3 bit-vector proofs of `mract.fx.proofs` (output bounds of the chains
+   for every input, state and valid block) that hold.
+6. Fault injection (`experiments/firmware_faults.py`): over-current, Hall out of range and stuck, an
+   encoder jump, lost SAMPLE frames, a driver fault and a HardFault in QEMU, a hung ADC on the host's
+   register-layer test: `fault_reactions` (per fault: `safe_state`, `ticks_to_safe_state`, the fault
+   latched, where), `faults_missed` (not safe, or more than 2 ticks) and the negative control.
 5. The other two chains close their loops the same way, float, SIL (the C host build, `c-fixed`) and
    QEMU, for `duration_s` each (`fil_chains`): the mract chain on the same torque bench (its 16-bit
    Hall ADC, `MRACT_REFERENCE`; RMSE against the torque sensor) and paper C's chain on the
@@ -110,9 +117,40 @@ def fuzz(build: Path, seconds: float, corpus: Path) -> dict:
     for i, (_, _, wire) in enumerate(frame_vectors._cases()):
         (seeds / f"vector-{i:02d}").write_bytes(bytes((1,)) + wire)  # first byte odd: replay check on
     (corpus / "app").mkdir(parents=True, exist_ok=True)
+    for chain, data in app_seeds().items():
+        (corpus / "app" / f"seed-{chain}").write_bytes(data)
     s = max(1, int(round(seconds)))
     return {"execs": _run_fuzzer(build / "fuzz_parser", s, seeds),
             "app_execs": _run_fuzzer(build / "fuzz_app", max(1, s // 2), corpus / "app"), "seconds": s}
+
+
+def app_seeds(rows: int = 20) -> dict[str, bytes]:
+    """fuzz_app inputs that reach an engaged chain: per chain, its first golden-vector case's block as
+    PARAM frames, COMMIT, ENGAGE, then `rows` SAMPLEs of that case's inputs (fuzz_app.c's layout:
+    [type selector, length, payload], selectors PARAM 0, COMMIT 1, COMMAND 2, SAMPLE 3)."""
+    from mract.fx.vectors import read
+
+    def item(sel: int, payload: bytes) -> bytes:
+        return bytes((sel, len(payload))) + payload
+
+    out = {}
+    for name in ("paper-a", "mract", "paper-c", "coil"):
+        vf = read(VECTORS / f"{name}.txt")
+        case = next(c for c in vf.cases if c.init == 0 and c.rows)
+        words: list[int] = []
+        for v in case.params.values():
+            words.extend(v if isinstance(v, (list, tuple)) else [v])
+        chain = F.CHAINS[name]
+        data = b""
+        for k in range(0, len(words), 10):
+            part = words[k:k + 10]
+            data += item(0, bytes((chain, len(part))) + b"".join(struct.pack("<Hi", k + j, int(w))
+                                                                   for j, w in enumerate(part)))
+        data += item(1, bytes((chain,))) + item(2, F.command_payload(F.CMD_ENGAGE))
+        for t, (ins, _) in enumerate(case.rows[:rows]):
+            data += item(3, F.sample_payload(t, list(ins)))
+        out[name] = data
+    return out
 
 
 class Injector:
@@ -285,13 +323,25 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
                       "paper-c": _paper_c_fil(dev, duration_s)}
         host_rejected = dev.rx.rejected
         dev.halt()
+    from mract.experiments.firmware_faults import run_all as inject_faults
+
+    _make(TARGETS, build, "hal-test")
+    faults = inject_faults(elves["qemu"], build / "test_hal", act, models, PAPER_C_REFERENCE)  # issue 18 item 4
+    from mract.fx.proofs import prove_all
+
+    proofs = prove_all()  # z3 over the spec's integer semantics (docs/fixed-point.md "Proved properties")
 
     chains = {c: vec[c] for c in CHAIN_NAMES if c in vec}
     metrics = {
         "flash_bytes": size["stm32f4"]["flash_bytes"], "ram_bytes": size["stm32f4"]["ram_bytes"],
         "flash_target_bytes": FLASH_TARGET, "ram_target_bytes": RAM_TARGET,
         "size": size,
-        "instructions_per_step": _insns_per_step(chains, insns, fil_chains),
+        # issue 18: the largest count over every vector row run and the closed loop (the closed-loop
+        # figure alone: instructions_per_step_closed_loop)
+        "instructions_per_step": {c: max(v for v in (n, chains.get(c, {}).get("max_step_insns")) if v is not None)
+                                  if n is not None else None
+                                  for c, n in _insns_per_step(chains, insns, fil_chains).items()},
+        "instructions_per_step_closed_loop": _insns_per_step(chains, insns, fil_chains),
         "instructions_per_step_targets": INSN_TARGETS,
         "instructions_per_step_vectors_max": {c: v["max_step_insns"] for c, v in chains.items()},
         "max_abs_diff_vs_float": lib["max_abs_diff_vs_float"], "estimate_bound_Nm": lib["estimate_bound_Nm"],
@@ -308,6 +358,9 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
         "rmse_Nm": rmse,
         "qemu_over_float_rmse": {k: r["c-fixed@qemu"] / r["hall-pid"] for k, r in rmse.items()},
         "fil_chains": fil_chains,
+        **faults,
+        "properties_proved": [k for k, r in proofs.items() if r["proved"]],
+        "properties_not_proved": [k for k, r in proofs.items() if not r["proved"]],
         "duration_s": duration_s, "skip_s": SKIP_S,
     }
     _save(traces, out / "firmware_fil.parquet")

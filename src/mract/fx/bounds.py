@@ -235,7 +235,7 @@ def _pulls_back(u: float, lo: float, hi: float, err: float) -> bool:
 
 
 class CoilBound:
-    """Running bound of one coil current loop (`fixed_point.FxCoil`) against the float twin's
+    """Running bound of one coil current loop (`oracle.FxCoil`) against the float twin's
     (`paper_c_chain.PaperCFloat._coil`), spec section 3 steps 10-16; volts Q15.16, duty Q1.14.
 
     Per step, e_ref the bound on |i_ref,fx - i_ref| (0 for the coil chain alone, the allocation's
@@ -290,7 +290,7 @@ def _follow(e_x: float, e_t: float, k: _Coef, dist: float, half: float) -> float
 
 
 class PidBound:
-    """Running bound of the PID stage (`fixed_point.FxPid`, spec section 2 steps 11-20) against
+    """Running bound of the PID stage (`oracle.FxPid`, spec section 2 steps 11-20) against
     `pid.PID`, for r and y with bounds e_r, e_y and a feedforward with bound e_ff, all in the float
     PID's units (the integer stage's e_frac/Q3.28 scaling is folded into its coefficients here).
 
@@ -402,7 +402,7 @@ class _InvMap:
 
 
 class MractBound:
-    """Running bound of the mract chain (`fixed_point.MractFx`, spec section 4) against the float
+    """Running bound of the mract chain (`oracle.MractFx`, spec section 4) against the float
     `MractController` it was converted from, for the same Hall ADC codes and Q15.16 references.
 
     Units: Hall signals in ADC codes, dv in codes/s, currents in A. Per step (h12 = 2^-13 codes,
@@ -543,7 +543,7 @@ class _PidState:
 
 
 class PaperCBound:
-    """Running bound of paper C's chain (`fixed_point.PaperCFx`, spec section 3) against its float
+    """Running bound of paper C's chain (`oracle.PaperCFx`, spec section 3) against its float
     twin (`paper_c_chain.PaperCFloat`), for the same encoder counts, Q15.16 references and Q3.14
     coil currents. h16 = 2^-17, h24 = 2^-25, h14 = 2^-15 (the roundings):
 
@@ -615,7 +615,7 @@ class PaperCBound:
 
 
 class PaperABound:
-    """Running bound of paper A's whole chain (`fixed_point.PaperAFx`) against the float `hall-pid`
+    """Running bound of paper A's whole chain (`oracle.PaperAFx`) against the float `hall-pid`
     (`control.torque.HallPID`) it was converted from, for the same ADC codes and Q5.12 references:
     the static map and the estimate within `paper_a_bounds`' E_s and E_est on every tick, then the
     PID stage (`PidBound`: derivative filter on T^, P, conditional integration, clamps) driven by
