@@ -135,8 +135,10 @@ def evaluate(model: LoopModel, kp: float, ti: float, tf: float) -> tuple[float, 
     return margins(w, controller_response(w, kp, ti, tf, model.dt) * model.plant(w))
 
 
-def tune_mract(models, torque_Nm: float | None = None) -> MractGains:
-    """The design rule of the module docstring; torque_Nm: the operating point (default 1/8 of the ceiling)."""
+def tune_mract(models, torque_Nm: float | None = None, noise_share: float = NOISE_VOLTAGE_SHARE) -> MractGains:
+    """The design rule of the module docstring; torque_Nm: the operating point (default 1/8 of the ceiling);
+    noise_share: the share of the voltage headroom the command's noise may use (math.inf: no noise
+    budget, the margins alone pick the crossover -- the chattering negative control of `robustness`)."""
     t_op = float(torque_Nm) if torque_Nm is not None else 0.125 * models.torque_ceiling_Nm
     model = loop_model(models, t_op)
     dt = model.dt
@@ -155,7 +157,7 @@ def tune_mract(models, torque_Nm: float | None = None) -> MractGains:
         pm, gm, wx = margins(w, controller_response(w, kp, ti, tf, dt) * plant)
         a = math.exp(-dt / tf)
         noise_v = 3.0 * inductance * kp * models.hall_noise_V * (1.0 - a) * math.sqrt(2.0 / (1.0 + a)) / dt
-        if pm >= PM_MIN_DEG and gm >= GM_MIN_DB and noise_v <= NOISE_VOLTAGE_SHARE * headroom:
+        if pm >= PM_MIN_DEG and gm >= GM_MIN_DB and noise_v <= noise_share * headroom:
             best = MractGains(*(float(v) for v in (kp, ti, tf, 2.0 * dt, wx / (2 * math.pi), pm, gm, noise_v, headroom)))
     if best is None:
         raise InputError("tune", "no crossover", f"a loop with PM >= {PM_MIN_DEG:g} deg and GM >= {GM_MIN_DB:g} dB")
