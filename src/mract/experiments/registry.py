@@ -9,6 +9,7 @@ report's table of our numbers beside the papers'.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -74,7 +75,39 @@ def load_all() -> dict[str, Experiment]:
     return REGISTRY
 
 
+def finite_json(metrics: dict) -> dict:
+    """metrics with every non-finite number (inf, -inf, nan; numpy scalars too) replaced by null, and
+    the paths of those numbers listed under `nonfinite` ("a/b/c": "inf"), so a strict JSON reader
+    takes the file and nothing is lost silently (issue 21). Experiments flag the meaning themselves
+    where they know it (`bandwidth_above_f_max`); this is the net under every writer."""
+    found: dict = {}
+
+    def clean(node, path):
+        if isinstance(node, dict):
+            return {k: clean(v, path + (str(k),)) for k, v in node.items()}
+        if isinstance(node, (list, tuple)):
+            return [clean(v, path + (str(i),)) for i, v in enumerate(node)]
+        if isinstance(node, (bool, str)) or node is None:
+            return node
+        try:
+            x = float(node)
+        except (TypeError, ValueError):
+            return node
+        if math.isfinite(x):
+            return node
+        found["/".join(path)] = "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+        return None
+
+    cleaned = clean(metrics, ())
+    if found:
+        cleaned["nonfinite"] = {**cleaned.get("nonfinite", {}), **found}
+    return cleaned
+
+
 def write_metrics(out: Path, metrics: dict) -> dict:
+    """Write metrics.json (strict JSON: `finite_json`) and return what was written."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True, default=float) + "\n")
+    metrics = finite_json(metrics)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True, default=float,
+                                                 allow_nan=False) + "\n")
     return metrics

@@ -8,7 +8,7 @@ import traceback
 from pathlib import Path
 
 from mract.errors import InputError
-from mract.experiments.registry import REGISTRY, load_all
+from mract.experiments.registry import REGISTRY, finite_json, load_all
 from mract.report.console import console
 from mract.report.tables import paper_tables
 
@@ -50,7 +50,9 @@ def reproduce_all(out: Path, names: list[str] | None = None) -> dict:
             (out / name / "error.txt").write_text(traceback.format_exc())
         timings[name] = time.perf_counter() - start
         console.print(f"    done in {timings[name]:.1f} s")
-    (out / "metrics.json").write_text(json.dumps(all_metrics, indent=2, sort_keys=True, default=float) + "\n")
+    all_metrics = {k: finite_json(v) for k, v in all_metrics.items()}  # strict JSON: no Infinity, no NaN
+    (out / "metrics.json").write_text(json.dumps(all_metrics, indent=2, sort_keys=True, default=float,
+                                                 allow_nan=False) + "\n")
     (out / "report.md").write_text(render_report(out, chosen, all_metrics, timings))
     console.print(f"wrote {out / 'report.md'} and {out / 'metrics.json'}")
     if failed:

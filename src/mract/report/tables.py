@@ -3,7 +3,8 @@ paper's own controller (or method), ours with mract's controller (or method).
 
 Each row names metric paths into the combined metrics.json (experiment, key, sub-keys ...); a path
 whose experiment did not run or failed shows "n/a". Each row is marked *calibration* when a plant
-parameter or an input was tuned so that the paper's own method lands on the paper's number (the
+parameter or an input was tuned so that the paper's own method lands on the paper's number (a row
+whose two columns differ says so per column: "calibration (paper's method) / validation (mract)"; the
 mra-150 coil, eddy lag, creep and remanence, docs/calibration.md; the GA spec's chosen values; the
 field gains chosen for 153.7 N m and 15 N m; the inertia derived from paper C's 10 mJ at 6 deg/s; the
 safe-energy push amplitudes), and *validation* when nothing was fitted to it: a prediction.
@@ -12,6 +13,14 @@ safe-energy push amplitudes), and *validation* when nothing was fitted to it: a 
 from __future__ import annotations
 
 CAL, VAL = "calibration", "validation"
+BW_EXTRA = "time on the voltage rail up to it [-] / bandwidth over the coil's voltage limit [-]"
+
+
+def _bandwidth_cell(controller: str, amplitude: str) -> tuple:
+    """bode's bandwidth with its rail time and its ratio to the coil's voltage limit (`bode` docstring)."""
+    return tuple(("bode", key, controller, amplitude)
+                 for key in ("bandwidth_hz", "rail_fraction_at_bandwidth", "bandwidth_over_limit"))
+
 
 # (quantity, paper's figure, path for the paper's method, path for mract's method or None, kind)
 ROWS = {
@@ -26,10 +35,12 @@ ROWS = {
           for ref in ("square", "sine-1hz", "sine-5hz", "multisine")],
     ],
     "B": [
-        ("-3 dB bandwidth at 2 N m [Hz]", "3.2", ("bode", "bandwidth_hz", "model-reference-ff", "2"),
-         ("bode", "bandwidth_hz", "mract", "2"), CAL),
-        ("-3 dB bandwidth at 10 N m [Hz]", "-", ("bode", "bandwidth_hz", "model-reference-ff", "10"),
-         ("bode", "bandwidth_hz", "mract", "10"), VAL),
+        # the eddy lag and the coil were tuned so that paper B's controller lands on 3.2-3.6 Hz at 2 N m:
+        # calibration for that column only; nothing was tuned to mract's figure
+        (f"-3 dB bandwidth at 2 N m [Hz] / {BW_EXTRA}", "3.2 / - / -", _bandwidth_cell("model-reference-ff", "2"),
+         _bandwidth_cell("mract", "2"), (CAL, VAL)),
+        (f"-3 dB bandwidth at 10 N m [Hz] / {BW_EXTRA}", "- / - / -", _bandwidth_cell("model-reference-ff", "10"),
+         _bandwidth_cell("mract", "10"), VAL),
         *[(f"sine tracking RMSE at {f} Hz [N m]", paper, ("sine-tracking", "rmse_Nm", f, "model-reference-ff"),
            ("sine-tracking", "rmse_Nm", f, "mract"), kind)
           for f, paper, kind in (("0.5", "0.45", CAL), ("2.5", "1.8", CAL), ("5", "degraded", VAL),
@@ -87,7 +98,8 @@ def paper_tables(metrics: dict, fmt) -> list[str]:
                   "| quantity | paper | mract, paper's method | mract, mract's method | kind |",
                   "| --- | --- | --- | --- | --- |"]
         for quantity, paper_value, ours_paper, ours_mract, kind in rows:
+            kinds = f"*{kind}*" if isinstance(kind, str) else f"*{kind[0]}* (paper's method) / *{kind[1]}* (mract)"
             lines.append(f"| {quantity} | {paper_value} | {_cell(metrics, ours_paper, fmt)} | "
-                         f"{_cell(metrics, ours_mract, fmt)} | *{kind}* |")
+                         f"{_cell(metrics, ours_mract, fmt)} | {kinds} |")
         lines.append("")
     return lines
