@@ -78,6 +78,17 @@ def test_bode_short(tmp_path):
     assert set(vs["10"]) == {f"{f:g}" for f in freqs}
     assert set(m["current_saturated_fraction"]["mract"]["2"]) == set(vs["10"])
     assert vs["10"]["40"] > vs["2"]["40"]
+    # issue 21: the bandwidth beside its saturation, the linear model and the coil's voltage limit
+    ff, mr = "model-reference-ff", "mract"
+    assert m["model_bandwidth_hz"][ff]["2"] == pytest.approx(m["bandwidth_hz"][ff]["2"], rel=0.2)
+    assert m["bandwidth_over_limit"][ff]["2"] < 0.2 and m["rail_fraction_at_bandwidth"][ff]["2"] == 0.0
+    assert m["bandwidth_over_limit"][mr]["2"] > 0.8 and m["rail_fraction_at_bandwidth"][mr]["2"] > 0.3
+    assert m["bandwidth_unsaturated_hz"][mr]["2"] < m["bandwidth_hz"][mr]["2"]
+    assert m["bandwidth_limit_hz"][mr]["10"] < m["bandwidth_limit_hz"][mr]["2"]  # more amplitude, less headroom
+    assert m["phase_bandwidth_hz"][ff]["2"] > m["bandwidth_hz"][ff]["2"]
+    assert set(m["thd"][mr]["2"]) == set(vs["2"]) and all(0 <= v < 1 for v in m["thd"][mr]["2"].values())
+    json.loads((tmp_path / "bode" / "metrics.json").read_text(),
+               parse_constant=lambda c: pytest.fail(f"{c} in metrics.json"))
     _limits_ok(m)
 
 
