@@ -25,6 +25,17 @@ def _floats(option: str, text: str) -> tuple[float, ...]:
     return values
 
 
+def _count(option: str, text: str) -> int:
+    """A count >= 1, written as an integer or in exponent notation with an integral value (1e9)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 1 and value == int(value)):
+        raise InputError(option, text, "a whole number >= 1, e.g. 200 or 1e6")
+    return int(value)
+
+
 @app.command()
 def experiment(name: str = typer.Argument(..., help="registered experiment name"),
                config: Optional[str] = typer.Option(None, "--config", help="actuator TOML or reference name"),
@@ -38,10 +49,11 @@ def experiment(name: str = typer.Argument(..., help="registered experiment name"
                                                     help="run c-fixed on this device (tcp://HOST:PORT, serial, qemu:ELF)"),
                amplitudes: Optional[str] = typer.Option(None, "--amplitudes",
                                                         help="sine amplitudes in N m, comma-separated (bode)"),
-               runs: Optional[int] = typer.Option(None, "--runs", min=1,
-                                                  help="number of seeded random runs (velocity-bound, cobot-velocity-bound)"),
-               plants: Optional[int] = typer.Option(None, "--plants", min=1,
-                                                    help="number of perturbed plants (robustness)"),
+               runs: Optional[str] = typer.Option(None, "--runs",
+                                                  help="number of seeded random runs, e.g. 10000 or 1e4 "
+                                                  "(velocity-bound, cobot-velocity-bound)"),
+               plants: Optional[str] = typer.Option(None, "--plants",
+                                                    help="number of perturbed plants, e.g. 200 or 2e2 (robustness)"),
                scheduler: Optional[str] = typer.Option(None, "--scheduler",
                                                        help="in-process, local (a Dask LocalCluster) or tcp://HOST:PORT "
                                                        "(robustness)"),
@@ -80,9 +92,9 @@ def experiment(name: str = typer.Argument(..., help="registered experiment name"
     if amplitudes is not None:
         put("--amplitudes", "amplitudes", amplitudes, _floats("--amplitudes", amplitudes))
     if runs is not None:
-        put("--runs", "runs", runs, runs)
+        put("--runs", "runs", runs, _count("--runs", runs))
     if plants is not None:
-        put("--plants", "plants", plants, plants)
+        put("--plants", "plants", plants, _count("--plants", plants))
     if scheduler is not None:
         put("--scheduler", "scheduler", scheduler, scheduler)
     if duration is not None:

@@ -174,7 +174,21 @@ def amplitude_key(a: float) -> str:
     return f"{a:g}"
 
 
-@register("bode", default_config="mra-150", paper="B",
+SIM_COST_S = 0.06  # measured: single-core seconds per simulated second of one closed-loop run (252 runs, 35 s)
+
+
+def estimate(kw: dict):
+    """Memory (the longest run's log, one run at a time) and single-core time of the sweep."""
+    from mract.experiments.registry import Estimate
+
+    freqs = tuple(kw["freqs"])
+    runs = len(tuple(kw["controllers"] or CONTROLLERS)) * len(tuple(kw["amplitudes"]))
+    sim_s = runs * sum(SETTLE_S + max(3.0 / f, 0.4) for f in freqs)
+    longest = SETTLE_S + max(3.0 / min(freqs), 0.4)
+    return Estimate("freqs", min(freqs), 10e3 * longest * 64 * 8.0 * 2, SIM_COST_S * sim_s)
+
+
+@register("bode", default_config="mra-150", paper="B", estimate=estimate,
           summary="Fig. 8: measured frequency response and -3 dB bandwidth of every controller, 0.5-10 N m",
           reference={"bandwidth_hz": "3.2 (model-reference-ff; 20 rad/s)"},
           smoke_kwargs={"freqs": (0.5, 5.0, 40.0), "amplitudes": (2.0,), "controllers": ("mract",)})

@@ -78,8 +78,19 @@ def check_run(res, qd0):
     return float(np.max(speed - bounds)), float(np.max(energy - e_bound * (1 + 1e-9))), tight, e_tight, bounds
 
 
+RUN_S = 0.75  # measured: 20 runs of 1 s of the 5-DOF arm took 0.76 s each on one core (load ~10, 18 Dec 2026)
+RUN_BYTES = 2e3  # its table row and counters; the two example runs' logs are a fixed few MB
+
+
+def estimate(kw: dict):
+    from mract.experiments.registry import Estimate
+
+    runs = kw["runs"]
+    return Estimate("--runs", runs, RUN_BYTES * runs + 5e7, RUN_S * runs)
+
+
 @register("cobot-velocity-bound", default_config="cobot-5dof", paper="C", config_kind="arm",
-          smoke_kwargs={"runs": 6},
+          smoke_kwargs={"runs": 6}, estimate=estimate,
           summary="n-DOF Prop. 1 and the whole-arm energy bound on 1,000 seeded random runs of the 5-DOF arm",
           reference={"bound_violations": "0 (proof)", "energy_bound_violations": "0 (proof)",
                      "complementarity_residual_max": "<= 1e-9"})

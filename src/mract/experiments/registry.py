@@ -31,6 +31,43 @@ class Experiment:
     config_kind: str = "actuator"
     # keyword arguments that make a short run of the same code path, for smoke tests
     smoke_kwargs: dict = field(default_factory=dict)
+    # estimate(keyword arguments with their defaults) -> Estimate, checked before the run starts
+    estimate: Callable[[dict], "Estimate"] | None = None
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a run will need, worked out before it starts (issue 21): `field` and `value` name the
+    option that sizes it (for the error), n_bytes the memory its arrays and job lists take, work_s
+    its single-core time (the experiment's measured per-unit cost times the units)."""
+
+    field: str
+    value: object
+    n_bytes: float
+    work_s: float
+
+
+ESTIMATE_LINE_S = 60.0  # past a minute: an estimate line before the run, then a progress bar
+
+
+def preflight(name: str, est: Estimate | None) -> bool:
+    """Refuse a run past the memory (`errors.check_memory`: InputError, one line and exit 2 on the
+    command line); print an estimate line for one past a minute. True when the estimate line was
+    printed (the run then shows a progress bar)."""
+    if est is None:
+        return False
+    from mract.errors import check_memory
+
+    check_memory(est.field, est.value, est.n_bytes)
+    if est.work_s <= ESTIMATE_LINE_S:
+        return False
+    from mract.report.console import console
+
+    t = est.work_s
+    when = f"{t / 3600:.3g} h" if t >= 3600 else f"{t / 60:.3g} min"
+    console.print(f"{name}: estimated {when} on one core and {est.n_bytes / 2**20:.3g} MiB "
+                  f"({est.field} = {est.value})", markup=False, highlight=False)
+    return True
 
 
 REGISTRY: dict[str, Experiment] = {}
@@ -40,12 +77,20 @@ CONFIG_KINDS = ("actuator", "arm", "design-spec", "none")
 
 
 def register(name: str, *, default_config: str, paper: str, summary: str, reference: dict | None = None,
-             config_kind: str = "actuator", smoke_kwargs: dict | None = None):
-    """Decorator that adds an experiment function to the registry under `name`."""
+             config_kind: str = "actuator", smoke_kwargs: dict | None = None, estimate=None):
+    """Decorator that adds an experiment function to the registry under `name`; estimate(kwargs) ->
+    `Estimate` (kwargs with the function's defaults filled in) is checked before every run."""
     assert config_kind in CONFIG_KINDS, config_kind
 
     def wrap(fn):
+        import inspect
+
+        defaults = {k: p.default for k, p in inspect.signature(fn).parameters.items()
+                    if p.default is not inspect.Parameter.empty}
+
         def run(config, out, **kw):
+            if estimate is not None:
+                preflight(name, estimate({**defaults, **kw}))
             # absolute, because some experiments hand it to a simulator running in another directory
             # (cocotb's build folder, QEMU)
             out = Path(out).resolve()
@@ -55,7 +100,7 @@ def register(name: str, *, default_config: str, paper: str, summary: str, refere
         run.__doc__ = fn.__doc__
         run.__wrapped__ = fn
         REGISTRY[name] = Experiment(name, run, default_config, paper, summary, reference or {}, config_kind,
-                                    smoke_kwargs or {})
+                                    smoke_kwargs or {}, estimate)
         return fn
 
     return wrap

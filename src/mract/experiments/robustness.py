@@ -59,6 +59,17 @@ VERDICT_SKIP_S = 0.5
 # closed-loop runs alone
 PLANT_IDENTIFIED_S, PLANT_RUNS_S = 1.7, 0.2
 MAX_BATCH = 25  # plants a batch: enough to spread each tick's kernel call, logs of ~50 MB
+# memory: ~3.8 kB a plant for its perturbed config and jobs (tracemalloc, 200 plants), ~4 kB for each
+# of its two result rows and their table; plus one batch's logs on every worker
+PLANT_BYTES, BATCH_BYTES = 12e3, 1e8
+
+
+def estimate(kw: dict):
+    """Memory and single-core time of `plants` plants (registry.Estimate), before any is drawn."""
+    from mract.experiments.registry import Estimate
+
+    n = kw["plants"]
+    return Estimate("--plants", n, PLANT_BYTES * n + BATCH_BYTES, (2 + n) * PLANT_IDENTIFIED_S + n * PLANT_RUNS_S)
 
 
 def perturbation_plan(n: int, seed: int) -> list[dict]:
@@ -240,6 +251,9 @@ def batch_plan(config_ref: str | Path | None, out: Path, plants: int = 200, seed
         from mract.errors import InputError
 
         raise InputError("robustness.plants", plants, "an integer >= 1")
+    from mract.errors import check_memory
+
+    check_memory("--plants", plants, PLANT_BYTES * plants + BATCH_BYTES)  # `mract sweep` skips the registry
     out = Path(out)
     base = config.load(config_ref or "mra-150")
     designed = _designed_config(out, designed_config)

@@ -43,6 +43,9 @@ NEAR_LIMIT = 0.02
 CHUNK_RUNS = 250
 RUN_COST_S = 1.4e-3  # measured single-core cost of one 2 s run in the batch kernel (benchmarks/monte_carlo.py: ~720 runs/s)
 CLASSES = ("invariant", "wild", "near-limit", "breakaway")
+# measured (tracemalloc, 20,000 runs): 1.56 kB a run for its seeded inputs and its job tuple; with its
+# statistics row, their stacked copy and the finish's table about 2.5 kB
+RUN_BYTES = 2500.0
 DEG = 180.0 / math.pi
 
 
@@ -139,7 +142,16 @@ def single_run(act, currents, t_ext, qd0, r):
     return res, B.monitor_log(act, res, float(qd0[r]))
 
 
+def estimate(kw: dict):
+    """Memory and single-core time of `runs` runs (registry.Estimate), before anything is drawn."""
+    from mract.experiments.registry import Estimate
+
+    runs = kw["runs"]
+    return Estimate("--runs", runs, RUN_BYTES * runs, RUN_COST_S * runs)
+
+
 @register("velocity-bound", default_config="antagonistic-joint", paper="C", smoke_kwargs={"runs": 12},
+          estimate=estimate,
           summary="Prop. 1: |q'| stays under the bound of eq. 6 on 10,000 seeded runs; stuck clutches break "
                   "loose exactly at T_m",
           reference={"max_bound_violation": "0 (proof)", "invariance_violations": "0 (proof)"})
@@ -152,6 +164,9 @@ def run(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 
 def batch_plan(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed: int = 2024) -> BatchPlan:
     """The experiment as a `BatchPlan`: one job per run, CHUNK_RUNS runs a batch (`run_batch`);
     `run` and `mract sweep` execute it."""
+    from mract.errors import check_memory
+
+    check_memory("--runs", runs, RUN_BYTES * runs)  # `mract sweep` comes here without the registry's check
     loaded = config.load(config_ref or "antagonistic-joint")
     act = config.as_antagonistic_pair(loaded)
     B.check_batch_plant(act)
