@@ -5,21 +5,29 @@ Reduced scenario (`realtime_factor`): the antagonistic joint (configs/antagonist
 +-3.5 deg/s with an external push past the input speed (active, stuck and braking phases); no
 hysteresis, ideal sensors.
 
-Full models: the `dasa-hall` and `mra-150` locked benches as configured (Bouc-Wen hysteresis, eddy
-lag, creep, Hall sensor with a 2 kHz bandwidth, ADC, noise, torque sensor bandwidth and noise) under
-the compiled torque PI (`realtime_factor_full_bouc_wen`: the slower of the two), and `mra-150` with a
-16-cell Preisach model (`realtime_factor_preisach`). `profile_mra150_ns_per_step` removes one part at
-a time: where the time goes (wall clock and CPU time).
+Full models (`realtime_factor_full`): the same free joint and push (stick-slip: active, stuck and
+braking phases) with every model on: Bouc-Wen hysteresis, eddy lag, creep, the fluid lag, thermal
+tracking (a [thermal] network of the shape `mract design` writes: coil heating, slip heat into the
+fluid, the fluid's derating and the coil's R(T), updated every 0.1 s), a Hall sensor with 2 kHz
+bandwidth, noise and ADC, the 17-bit encoder; one core (the process is pinned to one CPU where the
+OS allows). Target: >= 1,000. The locked benches `dasa-hall` and `mra-150` under the compiled torque
+PI (`realtime_factor_full_locked`, `realtime_factor_full_bouc_wen`: the slower of the two, no
+thermal), `mra-150` with a 16-cell Preisach model (`realtime_factor_preisach`), and
+`profile_mra150_ns_per_step` (one part removed at a time: where the time goes) as before.
 
 Peer: the reduced scenario for `scipy.integrate.solve_ivp` (RK45) as a careful user would write it:
 a scalar right-hand side (floats and `math`, no arrays) with the same states (per clutch: amplifier
 integrator, coil current, field after the eddy lag, yield stress after the fluid lag; joint angle and
-speed), restarted at each 1 kHz controller tick (ZOH) and at slip/break-loose events, run warm over
-the full duration with the same statistics as mract (best and median of --repeat runs), at rtol 1e-6
-and at 1e-4. Trajectories are compared over the whole run at the controller ticks. The peer's
-amplifier and lags are continuous; the kernel holds its inputs over each 0.1 ms plant step (exact
-for held inputs). That model difference is removed by raising the kernel's plant rate: the
-difference must shrink with the step (`trajectory_diff_by_plant_rate_Hz`).
+speed), restarted at each 1 kHz controller tick (ZOH) and at slip/break-loose events. mract and the
+peer are timed interleaved (repeat i: mract, then the peer at every tolerance), warm, over the full
+duration, with the same repeat count and the same statistic (the median). Trajectories are compared
+over the whole run at the controller ticks, at rtol 1e-6, 1e-4, 1e-3 and 1e-2: the difference is a
+model difference (the peer's amplifier and lags are continuous; the kernel holds its inputs over each
+0.1 ms plant step) that does not shrink with the tolerance, so the headline `speedup_vs_solve_ivp` is
+taken at the loosest tolerance whose max |q' - q'_peer| stays within 10 % of the one at 1e-6
+(`speedup_rtol` says which; `speedup_vs_solve_ivp_by_rtol` has them all). That model difference is
+removed by raising the kernel's plant rate: the difference must shrink with the step
+(`trajectory_diff_by_plant_rate_Hz`).
 
 JIT compilation is excluded by warm-up runs. Prints a summary, then JSON last.
 Usage: python benchmarks/sim_throughput.py [--duration 10] [--repeat 5]
@@ -82,6 +90,26 @@ def run_full(act, duration):
                      kp_a_per_nm=0.2 / full * act.coil.current_limit_A, ki_a_per_nm_s=5.0 / full * act.coil.current_limit_A,
                      ff_a_per_nm=act.coil.current_limit_A / full, i_max_a=act.coil.current_limit_A)
     return simulate(act, duration, controller=ctrl)
+
+
+THERMAL_NETWORK = {  # a [thermal] table of the shape `mract design` writes (tests/sim/test_thermal_tracking.py)
+    "g_coil_mantle_W_per_K": 0.75, "g_coil_cap_W_per_K": 0.26, "g_cap_mantle_W_per_K": 11.1,
+    "area_mantle_m2": 0.0216, "area_cap_m2": 0.0132, "convection_W_per_m2K": 6.0, "emissivity": 0.3,
+    "ambient_C": 25.0, "c_coil_J_per_K": 16.6, "c_mantle_J_per_K": 60.0, "c_cap_J_per_K": 80.0,
+    "resistance_20C_ohm": 10.0, "temp_coeff_per_K": 0.00393,
+}
+
+
+def full_joint(joint):
+    """The free joint with every model on (module docstring); values not in its config are chosen."""
+    data = config.to_dict(joint)
+    data["field"] = {**data["field"], "hysteresis": "bouc-wen", "hysteresis_alpha": 0.98, "bw_A": 1.0,
+                     "bw_beta": 5.0, "bw_gamma": 1.0, "bw_n": 1.0, "creep_fraction": 0.1,
+                     "creep_time_constant_s": 10.0}
+    data["sensors"] = {**data["sensors"], "hall_gain_V_per_T": 4.0, "hall_offset_V": 0.5, "hall_noise_V": 0.002,
+                       "hall_adc_bits": 12, "hall_adc_range_V": 5.0, "hall_bandwidth_Hz": 2000.0}
+    data["thermal"] = dict(THERMAL_NETWORK)
+    return config.from_dict(data)
 
 
 def timed(fn, repeat, cpus=None):
@@ -245,84 +273,146 @@ def realtime(fn, act, duration, repeat):
             "ns_per_plant_step_cpu": float(np.median(cpus)) / steps * 1e9}
 
 
+def pin_one_core() -> bool:
+    """Run on one CPU (Linux sched_setaffinity); False where the OS does not allow it."""
+    try:
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+        return True
+    except (AttributeError, OSError):
+        return False
+
+
+PEER_RTOLS = (1e-6, 1e-4, 1e-3, 1e-2)
+AGREEMENT_SLACK = 1.1  # the agreement is kept while max |q' - q'_peer| <= 1.1 x its value at rtol 1e-6
+
+
+def peer_comparison(joint, duration, repeat):
+    """mract and the peer at every rtol, interleaved, medians of `repeat`; the headline speed-up at the
+    loosest rtol that keeps the agreement."""
+    run_mract(joint, min(duration, 0.5))  # JIT, excluded
+    for rtol in PEER_RTOLS:
+        run_solve_ivp(joint, 0.2, rtol)  # warm: imports, first calls
+    walls = {"mract": []} | {rtol: [] for rtol in PEER_RTOLS}
+    trajs, solves = {}, {}
+    for _ in range(repeat):
+        start = time.perf_counter()
+        run_mract(joint, duration)
+        walls["mract"].append(time.perf_counter() - start)
+        for rtol in PEER_RTOLS:
+            start = time.perf_counter()
+            trajs[rtol], solves[rtol] = run_solve_ivp(joint, duration, rtol)
+            walls[rtol].append(time.perf_counter() - start)
+    res = run_mract(joint, duration, log_every=1)
+    mract_s = float(np.median(walls["mract"]))
+    out = {"peer_repeat": repeat, "peer_statistic": "median", "mract_wall_s": walls["mract"],
+           "speedup_vs_solve_ivp_by_rtol": {}, "max_trajectory_diff_rad_s_by_rtol": {},
+           "max_trajectory_diff_rad_by_rtol": {}, "solve_ivp_wall_s_by_rtol": {}, "solve_ivp_calls_by_rtol": {}}
+    for rtol in PEER_RTOLS:
+        key = f"{rtol:g}"
+        dq, dqd = trajectory_diff(res, trajs[rtol])
+        out["speedup_vs_solve_ivp_by_rtol"][key] = float(np.median(walls[rtol])) / mract_s
+        out["max_trajectory_diff_rad_s_by_rtol"][key] = dqd
+        out["max_trajectory_diff_rad_by_rtol"][key] = dq
+        out["solve_ivp_wall_s_by_rtol"][key] = walls[rtol]
+        out["solve_ivp_calls_by_rtol"][key] = solves[rtol]
+    tight = out["max_trajectory_diff_rad_s_by_rtol"][f"{PEER_RTOLS[0]:g}"]
+    kept = [r for r in PEER_RTOLS if out["max_trajectory_diff_rad_s_by_rtol"][f"{r:g}"] <= AGREEMENT_SLACK * tight]
+    chosen = max(kept)
+    out["speedup_rtol"] = chosen
+    out["speedup_vs_solve_ivp"] = out["speedup_vs_solve_ivp_by_rtol"][f"{chosen:g}"]
+    out["speedup_vs_solve_ivp_rtol1e-4"] = out["speedup_vs_solve_ivp_by_rtol"]["0.0001"]
+    out["max_trajectory_diff_rad_s"] = out["max_trajectory_diff_rad_s_by_rtol"][f"{chosen:g}"]
+    out["max_trajectory_diff_rad"] = out["max_trajectory_diff_rad_by_rtol"][f"{chosen:g}"]
+    return out, trajs[PEER_RTOLS[0]]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds, mract and the peer")
     ap.add_argument("--repeat", type=int, default=5, help="timed runs of each; best and median reported")
+    ap.add_argument("--only", choices=("all", "full", "peer"), default="all",
+                    help="full: the realtime factors only; peer: the solve_ivp comparison only")
     args = ap.parse_args()
+    pinned = pin_one_core()
     joint = config.load("antagonistic-joint")
     out = {"scenario": "antagonistic-joint, 10 kHz plant, 1 kHz compiled PI velocity control, push past q_in",
-           "simulated_s": args.duration, "repeat": args.repeat, "cpu_count": os.cpu_count(),
+           "simulated_s": args.duration, "repeat": args.repeat, "cpu_count": os.cpu_count(), "one_core": pinned,
            "load_average_1min_start": os.getloadavg()[0]}
 
-    reduced = realtime(run_mract, joint, args.duration, args.repeat)
-    out["realtime_factor"] = reduced["median"]
-    out["realtime_factor_best"] = reduced["best"]
-    out["realtime_factor_cpu_time"] = reduced["median_cpu"]
-    out["ns_per_plant_step"] = reduced["ns_per_plant_step"]
-    out["ns_per_plant_step_cpu_time"] = reduced["ns_per_plant_step_cpu"]
+    if args.only in ("all", "full"):
+        reduced = realtime(run_mract, joint, args.duration, args.repeat)
+        out["realtime_factor"] = reduced["median"]
+        out["realtime_factor_best"] = reduced["best"]
+        out["realtime_factor_cpu_time"] = reduced["median_cpu"]
+        out["ns_per_plant_step"] = reduced["ns_per_plant_step"]
+        out["ns_per_plant_step_cpu_time"] = reduced["ns_per_plant_step_cpu"]
+        heavy = full_joint(joint)
+        free = realtime(run_mract, heavy, args.duration, args.repeat)
+        out["realtime_factor_full"] = free["median"]
+        out["realtime_factor_full_cpu_time"] = free["median_cpu"]
+        out["realtime_factor_full_scenario"] = ("antagonistic-joint free, push past q_in (stick-slip), Bouc-Wen, "
+                                                "eddy lag, creep, fluid lag, thermal tracking, Hall 2 kHz + noise "
+                                                "+ 12-bit ADC, 17-bit encoder")
+        check = run_mract(heavy, args.duration, log_every=10)
+        out["realtime_factor_full_thermal_tracked"] = "thermal" in check.extra
+        out["realtime_factor_full_stuck_fraction"] = float(np.mean(np.abs(check.log["qd_rad_s"] - heavy.motor.beta
+                                                                          * heavy.motor.speed_rpm * RPM) < 1e-9)
+                                                           + np.mean(np.abs(check.log["qd_rad_s"] + heavy.motor.beta
+                                                                            * heavy.motor.speed_rpm * RPM) < 1e-9))
 
-    full = {}
-    for name in ("dasa-hall", "mra-150"):
-        act = config.load(name)
-        if act.sensors.hall_bandwidth_Hz == 0.0:
-            act = act.replace(**{"sensors.hall_bandwidth_Hz": 2000.0})  # chosen: the Hall path has dynamics
-        full[name] = realtime(run_full, act, args.duration, args.repeat)
-    out["realtime_factor_full"] = {k: v["median"] for k, v in full.items()}
-    out["realtime_factor_full_cpu_time"] = {k: v["median_cpu"] for k, v in full.items()}
-    out["realtime_factor_full_bouc_wen"] = min(v["median"] for v in full.values())
-    mra = config.load("mra-150").replace(**{"sensors.hall_bandwidth_Hz": 2000.0})
-    pre = mra.replace(**{"field.hysteresis": "preisach", "field.preisach_cells": 16})
-    preisach = realtime(run_full, pre, args.duration, args.repeat)
-    out["realtime_factor_preisach"] = preisach["median"]
-    out["realtime_factor_preisach_cpu_time"] = preisach["median_cpu"]
-    # profile by ablation: the full mra-150 with one part removed at a time
-    parts = {"full": {}, "no hysteresis": {"field.hysteresis": "none"},
-             "no creep": {"field.creep_fraction": 0.0},
-             "ideal sensors": {"sensors.hall_noise_V": 0.0, "sensors.torque_noise_Nm": 0.0,
-                               "sensors.hall_bandwidth_Hz": 0.0, "sensors.torque_bandwidth_Hz": 0.0},
-             "open loop": None}
-    prof, prof_cpu = {}, {}
-    for label, change in parts.items():
-        if change is None:
-            fn = lambda a, d: simulate(a, d, currents=lambda t: np.c_[1.0 + 0.5 * np.sin(2 * math.pi * 5 * t), 0 * t])
-            r = realtime(fn, mra, args.duration, args.repeat)
-        else:
-            r = realtime(run_full, mra.replace(**change), args.duration, args.repeat)
-        prof[label], prof_cpu[label] = r["ns_per_plant_step"], r["ns_per_plant_step_cpu"]
-    out["profile_mra150_ns_per_step"] = prof
-    out["profile_mra150_ns_per_step_cpu_time"] = prof_cpu  # the ablation's differences, without other load
+        full = {}
+        for name in ("dasa-hall", "mra-150"):
+            act = config.load(name)
+            if act.sensors.hall_bandwidth_Hz == 0.0:
+                act = act.replace(**{"sensors.hall_bandwidth_Hz": 2000.0})  # chosen: the Hall path has dynamics
+            full[name] = realtime(run_full, act, args.duration, args.repeat)
+        out["realtime_factor_full_locked"] = {k: v["median"] for k, v in full.items()}
+        out["realtime_factor_full_locked_cpu_time"] = {k: v["median_cpu"] for k, v in full.items()}
+        out["realtime_factor_full_bouc_wen"] = min(v["median"] for v in full.values())
+        mra = config.load("mra-150").replace(**{"sensors.hall_bandwidth_Hz": 2000.0})
+        pre = mra.replace(**{"field.hysteresis": "preisach", "field.preisach_cells": 16})
+        preisach = realtime(run_full, pre, args.duration, args.repeat)
+        out["realtime_factor_preisach"] = preisach["median"]
+        out["realtime_factor_preisach_cpu_time"] = preisach["median_cpu"]
+        # profile by ablation: the full mra-150 with one part removed at a time
+        parts = {"full": {}, "no hysteresis": {"field.hysteresis": "none"},
+                 "no creep": {"field.creep_fraction": 0.0},
+                 "ideal sensors": {"sensors.hall_noise_V": 0.0, "sensors.torque_noise_Nm": 0.0,
+                                   "sensors.hall_bandwidth_Hz": 0.0, "sensors.torque_bandwidth_Hz": 0.0},
+                 "open loop": None}
+        prof, prof_cpu = {}, {}
+        for label, change in parts.items():
+            if change is None:
+                fn = lambda a, d: simulate(a, d, currents=lambda t: np.c_[1.0 + 0.5 * np.sin(2 * math.pi * 5 * t), 0 * t])
+                r = realtime(fn, mra, args.duration, args.repeat)
+            else:
+                r = realtime(run_full, mra.replace(**change), args.duration, args.repeat)
+            prof[label], prof_cpu[label] = r["ns_per_plant_step"], r["ns_per_plant_step_cpu"]
+        out["profile_mra150_ns_per_step"] = prof
+        out["profile_mra150_ns_per_step_cpu_time"] = prof_cpu  # the ablation's differences, without other load
 
-    # the peer: warm, full duration, the same statistics, at two tolerances
-    mract_median_s = args.duration / reduced["median"]
-    res = run_mract(joint, args.duration, log_every=1)
-    for rtol, key in ((1e-6, "speedup_vs_solve_ivp"), (1e-4, "speedup_vs_solve_ivp_rtol1e-4")):
-        run_solve_ivp(joint, 0.2, rtol)  # warm: imports, first calls
-        (traj, solves), walls = timed(lambda: run_solve_ivp(joint, args.duration, rtol), max(1, args.repeat // 2))
-        out[key] = float(np.median(walls)) / mract_median_s
-        suffix = "" if rtol == 1e-6 else "_rtol1e-4"
-        out["solve_ivp_wall_s" + suffix] = walls
-        out["solve_ivp_calls" + suffix] = solves
-        dq, dqd = trajectory_diff(res, traj)
-        out["max_trajectory_diff_rad" + suffix] = dq
-        out["max_trajectory_diff_rad_s" + suffix] = dqd
-        if rtol == 1e-6:
-            peer_traj = traj
-    # removing the model difference: the kernel's step shrinks, its trajectory approaches the peer's
-    by_rate = {}
-    horizon = min(args.duration, 2.0)
-    n = int(round(horizon * joint.control.rate_Hz))
-    for rate in (10_000.0, 40_000.0, 160_000.0):
-        r = run_mract(joint.replace(**{"sim.plant_rate_Hz": rate}), horizon, log_every=1)
-        by_rate[f"{rate:g}"] = trajectory_diff(r, peer_traj[:n])[1]
-    out["trajectory_diff_by_plant_rate_Hz"] = by_rate
+    if args.only in ("all", "peer"):
+        peer, peer_traj = peer_comparison(joint, args.duration, args.repeat)
+        out.update(peer)
+        # removing the model difference: the kernel's step shrinks, its trajectory approaches the peer's
+        by_rate = {}
+        horizon = min(args.duration, 2.0)
+        n = int(round(horizon * joint.control.rate_Hz))
+        for rate in (10_000.0, 40_000.0, 160_000.0):
+            r = run_mract(joint.replace(**{"sim.plant_rate_Hz": rate}), horizon, log_every=1)
+            by_rate[f"{rate:g}"] = trajectory_diff(r, peer_traj[:n])[1]
+        out["trajectory_diff_by_plant_rate_Hz"] = by_rate
     out["load_average_1min_end"] = os.getloadavg()[0]
 
-    print(f"mract: realtime x{out['realtime_factor']:.0f} (reduced), x{out['realtime_factor_full_bouc_wen']:.0f} "
-          f"(full Bouc-Wen), x{out['realtime_factor_preisach']:.0f} (Preisach 16 cells); medians of {args.repeat}")
-    print(f"solve_ivp: mract is x{out['speedup_vs_solve_ivp']:.0f} faster (rtol 1e-6), "
-          f"x{out['speedup_vs_solve_ivp_rtol1e-4']:.0f} (rtol 1e-4); max |q' - q'_peer| = "
-          f"{out['max_trajectory_diff_rad_s']:.2e} rad/s")
+    if "realtime_factor" in out:
+        print(f"mract: realtime x{out['realtime_factor']:.0f} (reduced), x{out['realtime_factor_full']:.0f} (full: "
+              f"free joint, stick-slip, thermal), x{out['realtime_factor_full_bouc_wen']:.0f} (locked Bouc-Wen), "
+              f"x{out['realtime_factor_preisach']:.0f} (Preisach 16 cells); medians of {args.repeat}, one core: {pinned}")
+    if "speedup_vs_solve_ivp" in out:
+        print(f"solve_ivp: mract is x{out['speedup_vs_solve_ivp']:.0f} faster at rtol {out['speedup_rtol']:g} (the "
+              f"loosest that keeps max |q' - q'_peer| = {out['max_trajectory_diff_rad_s']:.2e} rad/s); by rtol: "
+              + ", ".join(f"{k}: x{v:.0f}" for k, v in out["speedup_vs_solve_ivp_by_rtol"].items())
+              + f"; medians of {args.repeat}, interleaved")
     print(json.dumps(out))
 
 

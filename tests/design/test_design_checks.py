@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+
+from mract.errors import InputError
 from typer.testing import CliRunner
 
 from mract.design import fea, geometry as geo, optimize, problem, report, spec as spec_mod
@@ -130,6 +132,11 @@ def test_the_ga_respects_the_duty(small_spec, base):
     m = report.slip_metrics(spec, best)  # what `mract design` reports for a spec with a [duty]
     assert m["slip_duty"] == "spec [duty]" and m["slip_power_W"] == best.slip_power_W
     assert m["fluid_temp_with_slip_C"] == best.temps.fluid_C > m["fluid_temp_no_slip_C"]
+    # intermittent slip: a quarter of the time slipping is a quarter of the mean heat
+    part = small_spec.replace(duty={"slip_speed_rpm": rpm, "torque_fraction": 1.0, "duty_cycle": 0.25})
+    assert part.duty.slip_power_W(base.torque_Nm) == pytest.approx(15.0)
+    with pytest.raises(InputError):
+        small_spec.replace(duty={"slip_speed_rpm": rpm, "torque_fraction": 1.0, "duty_cycle": 1.5})
 
 
 # ------------------------------------------------------------------ solvers report failure

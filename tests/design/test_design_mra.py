@@ -25,7 +25,7 @@ def test_optimum_is_near_paper_b(run):
     assert m["turns"] == pytest.approx(268, rel=0.25)
     assert m["current_A"] == pytest.approx(2.0, abs=0.3)
     assert m["max_torque_Nm"] == pytest.approx(153.7, rel=0.10)
-    assert m["constraints_satisfied"] is True
+    assert m["constraints_satisfied_no_slip"] is True  # under paper B's no-slip assumption
     assert m["B_fluid_T"] <= 1.2 and m["fluid_temp_C"] <= 130.0 and m["current_A"] <= m["I_max_A"]
     assert m["coil_temp_C"] <= 155.0 + 1e-6
 
@@ -48,6 +48,11 @@ def test_slip_heat_the_paper_b_assumption_hides(run):
     assert m["slip_power_W"] == pytest.approx(49.0, abs=1.5)  # the sanity figure
     assert m["fluid_temp_no_slip_C"] == pytest.approx(m["fluid_temp_C"]) and m["fluid_temp_no_slip_C"] <= 130.0
     assert m["fluid_temp_with_slip_C"] > 130.0 + 50.0  # far past the fluid's limit
+    # slip heat is in the constraints by default: the paper's optimum fails them, the slip-aware GA's passes
+    assert m["constraints_satisfied"] is False and "t_m <= t_m_max" in m["violated_with_slip"]
+    hot = m["with_slip_optimum"]
+    assert hot["constraints_satisfied"] is True and hot["fluid_temp_C"] <= 130.0 + 1e-6
+    assert hot["max_torque_Nm"] < m["max_torque_Nm"]  # the heat costs torque
 
 
 def test_outputs_and_config(run):

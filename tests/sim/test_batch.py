@@ -52,6 +52,14 @@ def test_batch_rejects_plants_it_does_not_cover(mra, joint):
     bad = B.Schedule(np.array([[0, 5, 5]]), np.zeros((1, 3)))
     with pytest.raises(InputError, match="increasing"):
         B.simulate_batch(joint, 0.1, sch, bad, np.zeros(1))
+    # a [thermal] table is refused, not silently left out (issue 21)
+    from mract import config
+
+    data = config.to_dict(joint)
+    data["thermal"] = {"ambient_C": 25.0}
+    with pytest.raises(InputError, match="thermal"):
+        B.simulate_batch(config.from_dict(data), 0.1, sch, B.Schedule(np.zeros((1, 1), dtype=np.int64),
+                                                                        np.zeros((1, 1))), np.zeros(1))
 
 
 def steps_to_settle(act, currents, limit=20000):

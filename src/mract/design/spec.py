@@ -76,10 +76,15 @@ class Duty:
 
     slip_speed_rpm: float = _f(0.0, 10000.0)
     torque_fraction: float = _f(0.0, 1.0)
+    # intermittent slip: the share of the time it slips (optional, default 1: always). The thermal
+    # time constants are minutes, so the steady circuit sees the mean heat duty_cycle x T omega
+    duty_cycle: float = field(default=1.0, metadata={"lo": 0.0, "hi": 1.0, "lo_open": False, "choices": None,
+                                                     "kind": float, "optional": True})
 
     def slip_power_W(self, design_torque_Nm: float) -> float:
-        """P_slip = T omega with T = torque_fraction x the design torque (paper C eq. 2's T_c x slip)."""
-        return self.torque_fraction * design_torque_Nm * self.slip_speed_rpm * 2.0 * math.pi / 60.0
+        """P_slip = d T omega with T = torque_fraction x the design torque (paper C eq. 2's T_c x slip) and
+        d the duty cycle."""
+        return self.duty_cycle * self.torque_fraction * design_torque_Nm * self.slip_speed_rpm * 2.0 * math.pi / 60.0
 
 
 GEOMETRY_LIMITS = {
@@ -155,6 +160,8 @@ def _build(cls, name: str, table: dict):
     kwargs = {}
     for key, f in known.items():
         if key not in table:
+            if f.metadata.get("optional"):
+                continue
             raise InputError(f"{name}.{key}", None, "a value (required)")
         meta, value = f.metadata, table[key]
         if meta["kind"] is str:

@@ -251,9 +251,13 @@ def monitor_log(act: Actuator, res, qd0: float) -> np.ndarray:
 
 def check_batch_plant(act: Actuator) -> None:
     """The batch kernel covers the velocity-bound plant: a free joint with two clutches, open loop
-    (any hysteresis model; no thermal tracking: compare with `simulate(..., thermal=False)`)."""
+    (any hysteresis model; no thermal tracking: a config with a [thermal] table is refused, since
+    its heating would be silently left out)."""
     if act.clutch.count != 2 or act.mechanics.mode != "free":
         raise InputError("config", act.name, "a free joint with two clutches (see config.as_antagonistic_pair)")
+    if "thermal" in act.extra:  # refused, never ignored: the batch kernel does not advance a thermal network
+        raise InputError("thermal", f"[thermal] table in {act.name}",
+                         "a config without [thermal] for the batch kernel (`simulate` tracks heating)")
 
 
 def simulate_batch(act: Actuator, duration_s: float, currents: Schedule, t_ext: Schedule,
