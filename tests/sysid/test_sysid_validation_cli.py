@@ -68,6 +68,16 @@ def test_arx_cli_warns_for_ols_and_armax_is_white(coloured_csv, tmp_path):
     assert np.allclose(armax["a"], [-1.5, 0.7, -0.1], atol=0.03)
     summary = _json(["predict", str(tmp_path / "arx.json"), str(coloured_csv), "--out", str(tmp_path / "p.csv")])
     assert summary["kind"] == "arx" and summary["nrmse"] < 0.6
+    # ARMAX's one-step error is its innovation (the equation error through 1/C), smaller than OLS's
+    # equation error on coloured noise; the innovations' RMSE is the one the residual test looks at
+    assert armax["rmse_one_step"] < ols["rmse_one_step"]
+
+
+def test_iv_and_armax_without_orders_search_with_their_own_fits(coloured_csv):
+    for method in ("iv", "armax"):
+        out = _json(["identify", "arx", str(coloured_csv), "--input", "u", "--output", "y", "--method", method])
+        assert out["method"] == method and out["selection"]["fitted_with"] == method
+        assert out["selection"]["searched_with"] == method and out["na"] >= 1
 
 
 def test_arx_two_inputs_with_offset(tmp_path):
@@ -83,7 +93,7 @@ def test_arx_two_inputs_with_offset(tmp_path):
     assert np.allclose(out["b"], [[0.7], [0.2]], atol=1e-6) and out["offset"] == pytest.approx(3.0, abs=1e-6)
     assert out["nrmse_validation"] < 1e-6
     res = runner.invoke(app, ["identify", "arx", str(p), "--input", "v,u", "--output", "y"])
-    assert isinstance(res.exception, InputError) and res.exception.field == "--select"
+    assert isinstance(res.exception, InputError) and res.exception.field == "--na"  # the orders are missing
 
 
 def test_tolerant_csv_blank_rows_bom_units(tmp_path):

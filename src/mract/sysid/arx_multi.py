@@ -192,3 +192,52 @@ def score(model: MultiArxModel, U, y) -> Scores:
 
         resid = lfilter([1.0], np.r_[1.0, model.c], resid)
     return Scores(nrmse(ys, one), nrmse(ys, sim) if math.isfinite(rm) else math.inf, rm, int(ys.size), resid)
+
+
+def select_order_with(method: str, u, y, max_order: int = 4, nk: int = 1, criterion: str = "bic", dt: float = 1.0,
+                      split: float = 0.7, nc: int = 1, rel_tol: float = 0.01):
+    """`arx.select_order` for IV and ARMAX: every candidate (na, nb) in 1..max_order is fitted by
+    `method` itself and scored on its own one-step residuals (ARMAX: the innovations, `score`), so
+    the order is chosen for the estimator that will be used (an OLS search picks the high orders that
+    model coloured noise, where IV diverges). aic/bic: N ln(sigma^2) + {2, ln N} p with p = na + nb
+    (+ nc for ARMAX); validation: the free-run RMSE on the last 1 - split (the smallest na + nb within
+    1 + rel_tol of the best). Candidates whose fit fails or is not finite are skipped."""
+    from mract.sysid.arx import CRITERIA, OrderSelection, fit_arx
+
+    crit = str(criterion).lower()
+    if crit not in CRITERIA:
+        raise InputError("arx.select", criterion, "one of " + ", ".join(CRITERIA))
+    if method not in METHODS:
+        raise InputError("--method", method, "one of " + ", ".join(METHODS))
+    u = np.asarray(u, dtype=float)
+    y = np.asarray(y, dtype=float)
+    L = lag(max_order, max_order, nk)
+    s = int(round(split * y.size))
+    table = []
+    for na in range(1, max_order + 1):
+        for nb in range(1, max_order + 1):
+            try:
+                if crit == "validation":
+                    m = fit(u[:s, None], y[:s], na, nb, nk, dt, False, method, nc)
+                    seg0 = s - L
+                    sim = m.simulate(u[seg0:, None], y[seg0:seg0 + na])[L:]
+                    value = float(np.sqrt(np.mean((y[s:] - sim) ** 2)))
+                else:
+                    m = fit(u[:, None], y, na, nb, nk, dt, False, method, nc)
+                    r = score(m, u[:, None], y).residuals[L - m.lag:]
+                    n = r.size
+                    p = na + nb + (nc if method == "armax" else 0)
+                    sigma2 = float(np.mean(r ** 2))
+                    value = n * math.log(max(sigma2, 1e-300)) + (2.0 * p if crit == "aic" else p * math.log(n))
+            except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+                continue
+            if math.isfinite(value):
+                table.append({"na": na, "nb": nb, "score": value})
+    if not table:
+        raise InputError("--method", method, f"a method that fits some order up to --max-order {max_order} here")
+    if crit == "validation":
+        top = min(r["score"] for r in table)
+        best = min((r for r in table if r["score"] <= top * (1.0 + rel_tol)), key=lambda r: (r["na"] + r["nb"], r["score"]))
+    else:
+        best = min(table, key=lambda r: (r["score"], r["na"] + r["nb"]))
+    return OrderSelection(fit_arx(u, y, best["na"], best["nb"], nk, dt), crit, float(best["score"]), table)

@@ -105,7 +105,8 @@ def arx_command(
     nk: int = typer.Option(1, "--nk", help="input delay in samples (paper A eq. 6: 1)"),
     select: Optional[str] = typer.Option(None, "--select",
                                          help="aic|bic|validation: search na, nb in 1..--max-order "
-                                              "(default bic when no --na/--nb; one input, OLS)"),
+                                              "(default bic when no --na/--nb; one input; every candidate fitted "
+                                              "and scored by --method)"),
     max_order: int = typer.Option(4, "--max-order", help="largest na and nb searched by --select"),
     method: str = typer.Option("ols", "--method", help="ols|iv|armax (IV and ARMAX stay unbiased under coloured noise)"),
     nc: int = typer.Option(1, "--nc", help="ARMAX noise order"),
@@ -143,9 +144,9 @@ def arx_command(
         raise InputError("--max-order", max_order, "an integer in 1..20")
     _check_split(split, save, residuals)
     search = na is None and nb is None
-    if search and (len(inputs) > 1 or offset or method.lower() != "ols"):
-        raise InputError("--select", select or "bic", "a fixed --na/--nb with several inputs, --offset or --method "
-                                                      "iv|armax (the order search is single-input OLS)")
+    if search and (len(inputs) > 1 or offset):
+        raise InputError("--na", None, "a fixed --na/--nb with several inputs or --offset (the order search, "
+                                       "--select, is single-input)")
     cols = {f"--input {c}" if i else "--input": c for i, c in enumerate(inputs)}
     cols["--output"] = output_col
     logged = _load(data, cols, time, resample, dt, fs)
@@ -161,8 +162,12 @@ def arx_command(
         how = f"last {1 - split:.0%} of {data}"
     selection = None
     if search:
-        selection = select_order(Uf[:, 0], yf, range(1, max_order + 1), range(1, max_order + 1), nk,
-                                 (select or "bic").lower(), logged.dt, split)
+        if method.lower() == "ols":
+            selection = select_order(Uf[:, 0], yf, range(1, max_order + 1), range(1, max_order + 1), nk,
+                                     (select or "bic").lower(), logged.dt, split)
+        else:  # each candidate fitted and scored by the method itself
+            selection = arx_multi.select_order_with(method.lower(), Uf[:, 0], yf, max_order, nk,
+                                                    (select or "bic").lower(), logged.dt, split, nc)
         na_, nb_ = selection.model.na, selection.model.nb
     else:
         na_, nb_ = 2 if na is None else na, 2 if nb is None else nb
@@ -181,7 +186,9 @@ def arx_command(
     d = model.to_dict()
     if len(inputs) == 1:
         d["b"] = d["b"][0]
-    one_step = yf[model.lag:] - model.predict(Uf, yf)[model.lag:]
+    # the one-step prediction error: for ARMAX the innovations (the equation error filtered by 1/C,
+    # `arx_multi.score`), not the ARX equation error
+    one_step = sf.residuals
     out = {"model": "arx", **d, "rmse_one_step": float(np.sqrt(np.mean(one_step ** 2))),
            "rmse_free_run": sf.rmse_free_run, "fit_percent_free_run": sf.fit_percent,
            **_validation_fields(sf.nrmse_free_run, sv.nrmse_free_run, sf.n, sv.n, how, logged.dt),
@@ -190,7 +197,8 @@ def arx_command(
            "resampled": logged.resampled, "units": {c: logged.units.get(c) for c in inputs + [output_col]},
            "warnings": warnings}
     if selection is not None:
-        out["selection"] = selection.to_dict()
+        # the search scores fits by --method itself (arx_multi.select_order_with for iv and armax)
+        out["selection"] = {**selection.to_dict(), "searched_with": model.method, "fitted_with": model.method}
     if save is not None:
         from mract.sysid.predict import save_model
 
