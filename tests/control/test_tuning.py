@@ -121,3 +121,33 @@ def test_zero_demand_gives_the_floor(mra_models):
         assert true <= m.torque_floor_Nm + 0.05, name
         assert met["reference_clamped_fraction"] == 1.0
         assert float(np.min(res.i_cmd[:, 0])) >= -act.coil.current_limit_A - 1e-12
+
+
+def test_tune_from_a_recorded_log_round_trip(tmp_path):
+    """The rig path: the virtual bench's identification log written, read back and tuned on gives the
+    same controller.toml; a log recorded for another program or edited is refused in one line."""
+    import pandas as pd
+    from typer.testing import CliRunner
+
+    from mract.cli import app
+    from mract.sysid.bench import RIG_CHANNELS
+
+    assert "qd_true_rad_s" not in RIG_CHANNELS  # a SensorLog holds only what a rig records
+    runner = CliRunner()
+    log = tmp_path / "rig.csv"
+    res = runner.invoke(app, ["tune", "mra-150", "--out", str(tmp_path / "a"), "--record", str(log)])
+    assert res.exit_code == 0, res.output
+    frame = pd.read_csv(log)
+    assert "qd_true_rad_s" not in frame.columns and frame["segment"].max() >= 5
+    res = runner.invoke(app, ["tune", "mra-150", "--out", str(tmp_path / "b"), "--log", str(log)])
+    assert res.exit_code == 0, res.output
+    a = (tmp_path / "a" / "controller.toml").read_text().splitlines()
+    b = (tmp_path / "b" / "controller.toml").read_text().splitlines()
+    assert [x for x in a if not x.startswith("tuned_on")] == [x for x in b if not x.startswith("tuned_on")]
+    frame.loc[frame.segment == 1, "i0_cmd_A"] += 0.01  # not the program's staircase any more
+    frame.to_csv(tmp_path / "edited.csv", index=False)
+    res = runner.invoke(app, ["tune", "mra-150", "--out", str(tmp_path / "c"), "--log", str(tmp_path / "edited.csv")])
+    assert res.exit_code != 0 and "segment 1" in str(res.exception)
+    frame.drop(columns=["hall0_V"]).to_parquet(tmp_path / "short.parquet")
+    res = runner.invoke(app, ["tune", "mra-150", "--out", str(tmp_path / "d"), "--log", str(tmp_path / "short.parquet")])
+    assert "hall0_V" in str(res.exception)

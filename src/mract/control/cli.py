@@ -24,12 +24,13 @@ from mract.control.torque import PAPER_B_GAINS, SENSOR_PID_GAINS as SENSOR_PID_D
 from mract.errors import InputError
 
 
-def tune_document(act, source: str, torque_Nm: float | None = None) -> dict:
-    """Identify `act` on a VirtualBench and derive every controller's gains: the controller.toml content."""
+def tune_document(act, source: str, torque_Nm: float | None = None, bench=None) -> dict:
+    """Identify `act` on a VirtualBench (or on `bench`: a rig log's `ReplayBench`, a recording bench)
+    and derive every controller's gains: the controller.toml content."""
     from mract.control import tuning
     from mract.sysid.bench import identify_bench
 
-    models = identify_bench(act, arx=False)
+    models = identify_bench(act if bench is None else bench, arx=False)
     t_op = float(torque_Nm) if torque_Nm is not None else 0.125 * models.torque_ceiling_Nm
     if not models.torque_floor_Nm < t_op < models.torque_ceiling_Nm:
         raise InputError("--torque", t_op, f"between the identified floor {models.torque_floor_Nm:.3g} and "
@@ -134,12 +135,31 @@ def tune_command(
     out: Path = typer.Option(Path("out/tune"), "--out", help="output directory for controller.toml"),
     torque: Optional[float] = typer.Option(None, "--torque", help="operating torque in N m the loop is tuned at "
                                            "(default: 1/8 of the identified ceiling)"),
+    log: Optional[Path] = typer.Option(None, "--log", help="tune from this recorded sensor log (CSV or Parquet, "
+                                       "columns in docs/control.md 'Rig logs') instead of the virtual bench; "
+                                       "CONFIG then gives only the amplifier's ratings"),
+    record: Optional[Path] = typer.Option(None, "--record", help="also write the virtual bench's sensor log of the "
+                                          "identification program here (the format --log reads)"),
 ):
     """Identify the actuator from its sensors and derive every controller gain; writes OUT/controller.toml."""
     from mract import config as cfg
 
+    if log is not None and record is not None:
+        raise InputError("--record", str(record), "no --record with --log (a recorded log is not re-recorded)")
     act = cfg.load(config)
-    doc = tune_document(act, str(config), torque)
+    bench = None
+    if log is not None:
+        from mract.sysid.rig_log import ReplayBench
+
+        bench = ReplayBench(log, act.coil.supply_voltage_V, act.coil.current_limit_A)
+    elif record is not None:
+        from mract.sysid.bench import VirtualBench
+        from mract.sysid.rig_log import RecordingBench
+
+        bench = RecordingBench(VirtualBench(act))
+    doc = tune_document(act, str(log) if log is not None else str(config), torque, bench)
+    if record is not None:
+        bench.save(record)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "controller.toml"
     path.write_text(to_toml(doc))

@@ -1,7 +1,7 @@
 """Bench procedures: drive a Bench with open-loop current commands and fit what it records.
 
 A **Bench** is anything that takes current commands and returns a `SensorLog`: per control tick
-the commands and the sensor channels a rig records (`mract.sim.layout.MEAS_NAMES`: encoder, Hall
+the commands and the sensor channels a rig records (`RIG_CHANNELS`: encoder, Hall
 ADC readings, torque sensor, current monitor), with their noise and quantization, plus the
 amplifier's datasheet ratings (supply voltage, rated current) and the control rate. `VirtualBench`
 is the simulator behind its sensor models; the plant's internal state and log never leave it.
@@ -32,7 +32,11 @@ from scipy.signal import lfilter
 
 from mract.control.estimators import BenchModels, BinghamHallEstimator, MonotoneMap, StaticHallEstimator
 from mract.errors import InputError
-from mract.sim.layout import M_HALL0, M_I0, M_TORQUE, MEAS_NAMES
+from mract.sim.layout import M_HALL0, M_I0, M_QD_TRUE, M_TORQUE, MEAS_NAMES
+
+# what a rig records: the kernel's sensor vector up to (not including) the true joint speed, which
+# only a simulator knows; M_Q .. M_I1 index it as they index the kernel's vector
+RIG_CHANNELS = MEAS_NAMES[:M_QD_TRUE]
 from mract.sysid.arx import ArxModel
 
 
@@ -42,7 +46,9 @@ from mract.sysid.arx import ArxModel
 
 @dataclass(frozen=True)
 class SensorLog:
-    """One bench record at the control rate: tick times, commanded currents (n, 2), sensor channels (n, N_M)."""
+    """One bench record at the control rate: tick times, commanded currents (n, 2), and the channels a
+    rig records (n, len(RIG_CHANNELS)): encoder, Hall sensors, torque sensor, current monitors -- not
+    the simulator's true joint speed."""
 
     t_s: np.ndarray
     i_cmd_A: np.ndarray
@@ -50,17 +56,17 @@ class SensorLog:
     dt: float
 
     def channel(self, name: str) -> np.ndarray:
-        if name not in MEAS_NAMES:
-            raise InputError("sensor channel", name, "one of " + ", ".join(MEAS_NAMES))
-        return self.meas[:, MEAS_NAMES.index(name)]
+        if name not in RIG_CHANNELS:
+            raise InputError("sensor channel", name, "one of " + ", ".join(RIG_CHANNELS))
+        return self.meas[:, RIG_CHANNELS.index(name)]
 
 
 def require_log(log, what: str) -> SensorLog:
     """The guard every fit runs first: only a recorded `SensorLog` may be identified from."""
     if not isinstance(log, SensorLog):
         raise InputError(f"{what} data", type(log).__name__, "a SensorLog recorded by a Bench (sensor channels only)")
-    if log.meas.ndim != 2 or log.meas.shape[0] != log.t_s.size or log.meas.shape[1] != len(MEAS_NAMES):
-        raise InputError(f"{what} data", f"meas shape {log.meas.shape}", f"({log.t_s.size}, {len(MEAS_NAMES)})")
+    if log.meas.ndim != 2 or log.meas.shape[0] != log.t_s.size or log.meas.shape[1] != len(RIG_CHANNELS):
+        raise InputError(f"{what} data", f"meas shape {log.meas.shape}", f"({log.t_s.size}, {len(RIG_CHANNELS)})")
     return log
 
 
@@ -92,7 +98,8 @@ class VirtualBench:
             i0 = float(currents)
             cmd = lambda t: np.c_[np.full_like(t, i0), np.zeros_like(t)]  # noqa: E731
         res = simulate(self._act, duration_s, currents=cmd, seed=seed)
-        return SensorLog(res.t_tick.copy(), res.i_cmd.copy(), res.meas.copy(), float(res.dt_ctrl))
+        return SensorLog(res.t_tick.copy(), res.i_cmd.copy(), res.meas[:, :len(RIG_CHANNELS)].copy(),
+                         float(res.dt_ctrl))
 
 
 def as_bench(bench_or_config) -> Bench:
