@@ -68,14 +68,48 @@ def test_margins_of_known_loops():
     assert gm == pytest.approx(20 * math.log10(4.0), abs=0.05) and 0 < pm < 90
 
 
+def _python_control_margins(lm, g):
+    """(PM deg, GM dB, crossover Hz) of C(z) F(z) G_zoh(z) by python-control (`control.margin`)."""
+    import control as ct
+
+    s = ct.tf("s")
+    e = (1 - lm.creep_fraction) / (lm.eddy_lag_s * s + 1)
+    if lm.creep_fraction > 0:
+        e = e + lm.creep_fraction / (lm.creep_tau_s * s + 1)
+    plant = ct.c2d(ct.minreal(lm.gain_V_per_A * e / ((lm.current_lag_s * s + 1) * (lm.hall_lag_s * s + 1)),
+                              verbose=False), lm.dt, "zoh")
+    z = ct.TransferFunction([1, 0], [1], lm.dt)
+    a = math.exp(-lm.dt / g.hall_filter_s)
+    loop = (g.kp_A_per_V + g.kp_A_per_V / g.ti_s * lm.dt * z / (z - 1)) * (1 - a) * z / (z - a) * plant
+    gm, pm, _, wc = ct.margin(loop)
+    return pm, 20 * math.log10(gm), wc / (2 * math.pi)
+
+
+def test_python_control_sees_a_bad_loop(mra_models):
+    """Negative control of the cross-check: twice the gain costs margin in both computations alike."""
+    import dataclasses
+
+    act, m = mra_models
+    g = tuning.tune_mract(m)
+    lm = tuning.loop_model(m, 0.125 * m.torque_ceiling_Nm)
+    hot = dataclasses.replace(g, kp_A_per_V=2 * g.kp_A_per_V)
+    pm, gm, _ = _python_control_margins(lm, hot)
+    pm_t, gm_t, _ = tuning.evaluate(lm, hot.kp_A_per_V, hot.ti_s, hot.hall_filter_s)
+    assert pm < g.phase_margin_deg - 5 and pm == pytest.approx(pm_t, abs=0.5) and gm_t <= gm <= gm_t + 2.0
+
+
 def test_tuned_margins_and_voltage_budget(mra_models):
     act, m = mra_models
     g = tuning.tune_mract(m)
     assert g.phase_margin_deg >= 45.0 and g.gain_margin_db >= 6.0
-    # independent re-evaluation of the loop the gains give
-    pm, gm, wc = tuning.evaluate(tuning.loop_model(m, 0.125 * m.torque_ceiling_Nm), g.kp_A_per_V, g.ti_s,
-                                 g.hall_filter_s)
-    assert pm == pytest.approx(g.phase_margin_deg, abs=0.5) and gm == pytest.approx(g.gain_margin_db, abs=0.2)
+    # independent re-evaluation of the loop the gains give: python-control, the plant discretised
+    # exactly (zero-order hold), the controller as its own discrete transfer function
+    pm, gm, wc = _python_control_margins(tuning.loop_model(m, 0.125 * m.torque_ceiling_Nm), g)
+    assert pm == pytest.approx(g.phase_margin_deg, abs=0.5)
+    assert wc == pytest.approx(g.crossover_hz, rel=0.01)
+    # the tuner's ZOH factor G(jw) (1 - e^-jwT)/(jwT) leaves out the aliasing that the exact hold keeps;
+    # near Nyquist, where the phase crosses -180 deg, that makes its gain margin 1.5 dB the lower (safe) one
+    assert g.gain_margin_db <= gm <= g.gain_margin_db + 2.0
     assert g.noise_voltage_V <= tuning.NOISE_VOLTAGE_SHARE * g.voltage_headroom_V
     # a coil with 3.6x the inductance gets a lower crossover, not an amplifier on its rail
     big = identify_bench(act.replace(**{"coil.inductance_H": 0.27}), arx=False)
