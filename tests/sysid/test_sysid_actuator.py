@@ -54,6 +54,28 @@ def test_round_trip_recovers_hidden_parameters(identified):
     assert np.linalg.norm(d_fit - d_true) / np.linalg.norm(d_true) < 0.10
     assert set(report["nrmse_validation"]) == {"current", "field", "torque"}
     assert max(report["nrmse_validation"].values()) < 0.02 and "fit_percent_validation" in report
+    # standard errors from the Jacobian beside every field and torque parameter (issue 21)
+    se, rel = report["standard_errors"], report["relative_standard_errors"]
+    assert {"gain_T_per_A", "eddy_time_constant_s", "bw_n", "yield_coefficient_m3", "drag_torque_Nm"} <= set(se)
+    for k in ("gain_T_per_A", "eddy_time_constant_s", "yield_coefficient_m3"):
+        assert 0 < rel[k] < 0.05 and k not in report["not_identifiable"], k
+
+
+def test_standard_errors_and_the_identifiability_flag():
+    """The Jacobian formula against the textbook line fit, and a parameter the data cannot separate."""
+    from mract.sysid import uncertainty
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(0.0, 1.0, 400)
+    y = 2.0 * x + rng.normal(0.0, 0.1, x.size)
+    a = float(x @ y / (x @ x))
+    cov = uncertainty.covariance(x[:, None], y - a * x)
+    assert np.sqrt(cov[0, 0]) == pytest.approx(0.1 / np.sqrt(x @ x), rel=0.1)
+    phi = np.column_stack([x, 2.0 * x])  # two columns the data cannot tell apart
+    theta, *_ = np.linalg.lstsq(phi, y, rcond=None)
+    out = uncertainty.summary(["a", "b"], theta, uncertainty.covariance(phi, y - phi @ theta))
+    assert out["not_identifiable"] == ["a", "b"]
+    assert uncertainty.summary(["a"], [a], cov, on_bound=["a"])["not_identifiable"] == ["a"]
 
 
 def test_written_config_runs_unedited(identified, tmp_path):

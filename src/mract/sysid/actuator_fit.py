@@ -230,11 +230,15 @@ class ActuatorFit:
     n_fit: int
     n_validation: int
     warnings: list = field(default_factory=list)
+    # from the fits' Jacobians (`mract.sysid.uncertainty`): standard_errors, relative_standard_errors,
+    # not_identifiable (on a bound or relative SE > 50 %)
+    uncertainty: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"params": self.params, "nrmse_fit": self.nrmse_fit, "nrmse_validation": self.nrmse_validation,
                 "fit_percent_validation": {k: 100 * (1 - v) for k, v in self.nrmse_validation.items()},
-                "dt": self.dt, "n_fit": self.n_fit, "n_validation": self.n_validation, "warnings": self.warnings}
+                "dt": self.dt, "n_fit": self.n_fit, "n_validation": self.n_validation, "warnings": self.warnings,
+                **self.uncertainty}
 
 
 def _as_arrays(log: dict) -> tuple[dict, float]:
@@ -286,8 +290,9 @@ def _field_phys(q, dt):
     return (g, bsat, alpha, beta, gamma, n, tau_e, frac, tau_c), (math.exp(-h / tau_e), math.exp(-h / tau_c))
 
 
-def fit_field(i, b, dt, i_scale: float) -> tuple[dict, float, list]:
-    """Stage 2 (module doc): the field chain's 9 parameters, the NRMSE of B and bound warnings."""
+def fit_field(i, b, dt, i_scale: float, with_uncertainty: bool = False):
+    """Stage 2 (module doc): the field chain's 9 parameters, the NRMSE of B and bound warnings;
+    with_uncertainty: also (their SI covariance from the fit's Jacobian, the names on a bound)."""
     ic = np.ascontiguousarray(i)
 
     def model(q):
@@ -318,9 +323,15 @@ def fit_field(i, b, dt, i_scale: float) -> tuple[dict, float, list]:
     if best2.cost <= best.cost:
         best = best2
     vals, _ = _field_phys(best.x, dt)
-    warns = [f"field: {nm} ended on its bound" for nm, v, a, c in zip(_FIELD_NAMES, best.x, lo, hi)
-             if v - a <= 1e-6 * (c - a) or c - v <= 1e-6 * (c - a)]
-    return dict(zip(_FIELD_NAMES, map(float, vals))), nrmse(b, model(best.x)), warns
+    bound = [nm for nm, v, a, c in zip(_FIELD_NAMES, best.x, lo, hi) if v - a <= 1e-6 * (c - a) or c - v <= 1e-6 * (c - a)]
+    warns = [f"field: {nm} ended on its bound" for nm in bound]
+    # standard errors from the fit's Jacobian (residuals scaled by span: so is s^2), mapped to SI
+    from mract.sysid import uncertainty
+
+    cov = uncertainty.delta_method(lambda q: _field_phys(q, dt)[0], best.x,
+                                   uncertainty.covariance(best.jac, best.fun))
+    out = dict(zip(_FIELD_NAMES, map(float, vals))), nrmse(b, model(best.x)), warns
+    return (*out, (cov, bound)) if with_uncertainty else out
 
 
 def _torque_regressors(b, slip, dt, rig: RigSpec):
@@ -359,9 +370,13 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
     slip = rig.reducer_beta * arr["motor_rpm"] * RPM - np.gradient(arr["q_enc_rad"], dt)
 
     r_ohm, l_h, n_sat = fit_coil(i_cmd[:s], i[:s], dt, rig)
-    fld, nb_fit, warns = fit_field(i[:s], b[:s], dt, float(np.max(np.abs(i))) or 1.0)
+    fld, nb_fit, warns, (field_cov, field_bound) = fit_field(i[:s], b[:s], dt, float(np.max(np.abs(i))) or 1.0,
+                                                             with_uncertainty=True)
     phi = _torque_regressors(b, slip, dt, rig)
     (k_yield, drag, k_b), *_ = np.linalg.lstsq(phi[:s], arr["torque_Nm"][:s], rcond=None)
+    from mract.sysid import uncertainty
+
+    torque_cov = uncertainty.covariance(phi[:s], arr["torque_Nm"][:s] - phi[:s] @ np.array([k_yield, drag, k_b]))
     params = {"resistance_ohm": r_ohm, "inductance_H": l_h, **fld, "yield_coefficient_m3": float(k_yield),
               "drag_torque_Nm": float(drag), "viscous_Nm_s_per_rad": float(k_b), "hall_offset_V": offset}
     if drag < 0 or k_b < 0:
@@ -386,7 +401,15 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
                      "slipping clutch (lock the output and keep the motor turning)")
     if n_sat < 10:
         warns.append(f"coil: only {n_sat} saturated samples; R and L rest on few points")
-    return ActuatorFit(params, fit_err, val, dt, s, n - s, warns)
+    names = list(_FIELD_NAMES) + ["yield_coefficient_m3", "drag_torque_Nm", "viscous_Nm_s_per_rad"]
+    cov = np.zeros((len(names), len(names)))
+    cov[:9, :9], cov[9:, 9:] = field_cov, torque_cov
+    unc = uncertainty.summary(names, [params[k] for k in names], cov, field_bound)
+    for name in unc["not_identifiable"]:
+        rel = unc["relative_standard_errors"][name]
+        why = "on a bound of the fit" if name in field_bound else f"relative standard error {rel:.0%}"
+        warns.append(f"not identifiable: {name} ({why})")
+    return ActuatorFit(params, fit_err, val, dt, s, n - s, warns, unc)
 
 
 def hysteresis_opening(params: dict, i_max: float, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
