@@ -169,6 +169,12 @@ def batch_plan(config_ref: str | Path | None, out: Path, runs: int = RUNS, seed:
     check_memory("--runs", runs, RUN_BYTES * runs)  # `mract sweep` comes here without the registry's check
     loaded = config.load(config_ref or "antagonistic-joint")
     act = config.as_antagonistic_pair(loaded)
+    if "thermal" in act.extra:
+        # said, not ignored: the batch kernel refuses a [thermal] table, and 2 s runs heat nothing that
+        # matters (thermal time constants of minutes), so the runs go without it; metrics say so
+        import dataclasses
+
+        act = dataclasses.replace(act, extra={k: v for k, v in act.extra.items() if k != "thermal"})
     B.check_batch_plant(act)
     currents, t_ext, qd0, cls = draw_runs(act, runs, seed)
     return BatchPlan(run_jobs(act, currents, t_ext, qd0), run_batch, CHUNK_RUNS, RUN_COST_S * runs,
@@ -197,6 +203,8 @@ def _finish(out: Path, act, loaded, seed, currents, t_ext, qd0, cls, stats, wher
         examples.append((r, CLASSES[cls[r]], res.log["t_s"], np.abs(res.log["qd_rad_s"])))
 
     metrics = {
+        "thermal_tracked": False,  # the batch kernel has no thermal network; see batch_plan
+        "thermal_table_dropped": "thermal" in loaded.extra,
         "runs": runs,
         "runs_per_class": {name: int(np.sum(cls == i)) for i, name in enumerate(CLASSES)},
         "pair_derived_from_config": act is not loaded,
