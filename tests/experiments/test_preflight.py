@@ -38,3 +38,18 @@ def test_counts_in_exponent_notation():
     for bad in ("2.5", "0", "x", "inf"):
         with pytest.raises(InputError):
             _count("--runs", bad)
+
+
+def test_long_durations_are_estimated_and_refused_past_the_memory(tmp_path):
+    est = registry.get("step-100s").estimate({"duration_s": 100.0, "controllers": None, "controller_config": None,
+                                              "device": None})
+    assert est.work_s > 10.0 and est.field == "--duration"
+    with pytest.raises(InputError) as err:  # 10 kHz logs of a year: refused before anything runs
+        registry.get("safe-energy").run(None, tmp_path, duration_s=3.2e7)
+    assert err.value.field == "--duration"
+
+
+def test_robustness_prints_its_estimate(capsys):
+    est = registry.get("robustness").estimate({"plants": 100_000, "seed": 7, "designed_config": None,
+                                               "scheduler": None})
+    assert preflight("robustness", est) and "--plants = 100000" in capsys.readouterr().out

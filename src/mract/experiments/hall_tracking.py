@@ -34,7 +34,14 @@ CONTROLLERS = ("sensor-pid", "hall-pid", "mract")
 DURATION_S, SKIP_S = 4.0, 0.5
 
 
-@register("hall-tracking", default_config="dasa-hall", paper="A",
+def estimate(kw: dict):
+    from mract.experiments.registry import duration_estimate
+
+    runs = len(kw["references"] or REFERENCES) * (len(tuple(kw["controllers"] or CONTROLLERS)) + 1)
+    return duration_estimate("--duration", kw["duration_s"], runs, kw["duration_s"], 1000.0)
+
+
+@register("hall-tracking", default_config="dasa-hall", paper="A", estimate=estimate,
           summary="Fig. 7: square, 1 Hz, 5 Hz and multi-sine torque tracking, Hall vs load-cell feedback",
           reference={"rmse_Nm": "config 1 (Hall) close to config 2 (load cell); no RMSE published"},
           smoke_kwargs={"duration_s": 1.0, "references": {"sine-1hz": REFERENCES["sine-1hz"]}})

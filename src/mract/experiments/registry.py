@@ -48,6 +48,17 @@ class Estimate:
 
 
 ESTIMATE_LINE_S = 60.0  # past a minute: an estimate line before the run, then a progress bar
+# single-core seconds per simulated second of one closed-loop run with a Python controller (bode:
+# 252 runs in 35 s, 18 Dec 2026, load ~6): an upper bound for compiled controllers
+SIM_COST_S = 0.06
+LOG_COLUMNS_BYTES = 8.0 * 64  # one log row: ~50 float64 columns plus the tick arrays, rounded up
+
+
+def duration_estimate(field: str, value, runs: int, duration_s: float, log_rate_hz: float) -> Estimate:
+    """The estimate of `runs` closed-loop runs of duration_s, one alive at a time with its log at
+    log_rate_hz rows a second (twice: the kernel's array and the result's columns)."""
+    return Estimate(field, value, 2.0 * LOG_COLUMNS_BYTES * log_rate_hz * duration_s,
+                    SIM_COST_S * runs * duration_s)
 
 
 def preflight(name: str, est: Estimate | None) -> bool:

@@ -234,10 +234,14 @@ def _designed_config(out: Path, designed_config):
 
 @register("robustness", default_config="mra-150", paper="mract",
           summary="mract's controller tuned per plant on mra-150, the designed clutch and +-30 % perturbed plants",
-          reference={}, smoke_kwargs={"plants": 1, "designed_config": "mra-150"})
+          reference={}, smoke_kwargs={"plants": 1, "designed_config": "mra-150"}, estimate=estimate)
 def run(config_ref: str | Path | None, out: Path, plants: int = 200, seed: int = 7, designed_config=None,
         scheduler: str | None = None) -> dict:
-    return batch_plan(config_ref, out, plants, seed, designed_config).run(scheduler)
+    from mract.report.console import progress
+
+    plan = batch_plan(config_ref, out, plants, seed, designed_config)
+    with progress("robustness batches") as bar:
+        return plan.run(scheduler, bar)
 
 
 def batch_plan(config_ref: str | Path | None, out: Path, plants: int = 200, seed: int = 7, designed_config=None):

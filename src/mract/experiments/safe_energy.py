@@ -78,7 +78,15 @@ def reversal_delays(t, qd, qin, torque_pos, torque_neg):
     return np.asarray(delays)
 
 
-@register("safe-energy", default_config="antagonistic-joint", paper="C",
+def estimate(kw: dict):
+    """Its runs log every plant step (10 kHz): the float controller, and c-fixed when asked for."""
+    from mract.experiments.registry import duration_estimate
+
+    d = kw["duration_s"] if kw["duration_s"] is not None else (DEVICE_DURATION_S if kw["device"] else DURATION_S)
+    return duration_estimate("--duration", d, 1 + len(tuple(kw["controllers"] or ())), d, 10_000.0)
+
+
+@register("safe-energy", default_config="antagonistic-joint", paper="C", estimate=estimate,
           summary="Fig. 14: 10 mJ energy limit via the motor speed; braking under three external pushes",
           reference={"motor_limit_rpm": "50", "peak_velocities_deg_s": "[-24, -24, 39]"})
 def run(config_ref: str | Path | None, out: Path, controllers=None, duration_s: float | None = None,

@@ -95,7 +95,14 @@ def current_shape(t, i, t_step: float) -> dict:
             "t_peak_s": float(tt[k]), "decay_90pct_s": decay}
 
 
-@register("step-100s", default_config="mra-150", paper="B",
+def estimate(kw: dict):
+    from mract.experiments.registry import duration_estimate
+
+    runs = len(tuple(kw["controllers"] or CONTROLLERS))
+    return duration_estimate("--duration", kw["duration_s"], runs, kw["duration_s"], 1000.0)
+
+
+@register("step-100s", default_config="mra-150", paper="B", estimate=estimate,
           summary="Fig. 7: 100 s step; model-reference PID feedforward vs mract's controller",
           reference={"rmse_Nm": "0.21", "max_abs_error_after_settling_Nm": "0.5", "std_Nm": "0.18"},
           smoke_kwargs={"duration_s": 3.0})
