@@ -108,6 +108,12 @@ class Sensors:
     torque_noise_Nm: float = _spec(0.0, lo=0.0)
     torque_bandwidth_Hz: float = _spec(0.0, lo=0.0)
     encoder_bits: int = _spec(17, lo=8, hi=32)
+    # the rig's current monitor (physics.sensors.current_monitor), applied where a bench records;
+    # defaults ideal; physics.sensors.CURRENT_MONITOR_DATASHEET has datasheet-style values
+    current_noise_A: float = _spec(0.0, lo=0.0)
+    current_offset_A: float = _spec(0.0)
+    current_adc_bits: int = _spec(0, lo=0, hi=24)  # 0: no ADC (the reading is not quantized)
+    current_adc_range_A: float = _spec(5.0, lo=0.0, lo_open=True)  # bipolar: -range .. +range
 
 
 @dataclass(frozen=True)

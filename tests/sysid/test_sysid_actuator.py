@@ -102,3 +102,28 @@ def test_bad_logs():
     with pytest.raises(InputError) as exc:
         fit_actuator(flat, RigSpec(24.0, 500.0, 4.0, 0.01))
     assert "saturat" in exc.value.allowed
+
+
+def test_a_datasheet_current_monitor_is_seen_and_flagged():
+    """The current monitor with datasheet-style noise, offset and a 12-bit ADC (physics.sensors):
+    the readings carry them, R is no longer exact, and the Bouc-Wen beta, gamma the fit cannot pin
+    down any more are flagged not identifiable (issue 21), while the validation NRMSE stays small."""
+    from mract.physics.sensors import CURRENT_MONITOR_DATASHEET as DS
+    from mract.sysid.actuator_fit import virtual_bench_log
+    from mract.sysid.bench import VirtualBench
+
+    base = config.load("mra-150")
+    real = base.replace(**{f"sensors.{k}": v for k, v in DS.items()})
+    rec = VirtualBench(real).run(0.5, 1.0, seed=3).channel("i0_meas_A")[200:]
+    lsb = 2 * DS["current_adc_range_A"] / (2 ** DS["current_adc_bits"] - 1)
+    assert np.allclose((rec + DS["current_adc_range_A"]) / lsb, np.round((rec + DS["current_adc_range_A"]) / lsb))
+    assert np.std(rec) == pytest.approx(DS["current_noise_A"], rel=0.3)
+    assert np.mean(rec) == pytest.approx(1.0 + DS["current_offset_A"], abs=2e-3)
+    ideal = VirtualBench(base).run(0.5, 1.0, seed=3).channel("i0_meas_A")[200:]
+    assert np.ptp(ideal) < 1e-4 and len(np.unique(ideal)) > 50  # the default monitor is ideal: the settling coil
+
+    fit = fit_actuator(virtual_bench_log(real.replace(**HIDDEN), seed=7), RigSpec.from_actuator(base)).to_dict()
+    assert fit["params"]["resistance_ohm"] != pytest.approx(3.4, rel=1e-6)
+    assert {"bw_beta", "bw_gamma"} <= set(fit["not_identifiable"])
+    assert any(w.startswith("not identifiable: bw_beta") for w in fit["warnings"])
+    assert max(fit["nrmse_validation"].values()) < 0.02

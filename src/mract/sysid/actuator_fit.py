@@ -119,7 +119,10 @@ def virtual_bench_log(act, duration_s: float = 37.0, seed: int | None = None) ->
     res = simulate(act, duration_s, currents=currents, motor_rpm=lambda t: bench_program(t, i_max, lo, hi)[1],
                    seed=seed)
     n = res.t_tick.size
-    return {"t_s": res.t_tick, "i_cmd_A": res.i_cmd[:n, 0], "i_meas_A": res.meas[:, M_I0],
+    from mract.physics.sensors import apply_current_monitor
+
+    i_meas = apply_current_monitor(act.sensors, res.meas[:, M_I0], act.sim.seed if seed is None else seed)
+    return {"t_s": res.t_tick, "i_cmd_A": res.i_cmd[:n, 0], "i_meas_A": i_meas,
             "hall_V": res.meas[:, M_HALL0], "torque_Nm": res.meas[:, M_TORQUE], "q_enc_rad": res.meas[:, M_Q],
             "motor_rpm": res.motor_rpm[:n], "_dt": dt_c}
 

@@ -98,8 +98,13 @@ class VirtualBench:
             i0 = float(currents)
             cmd = lambda t: np.c_[np.full_like(t, i0), np.zeros_like(t)]  # noqa: E731
         res = simulate(self._act, duration_s, currents=cmd, seed=seed)
-        return SensorLog(res.t_tick.copy(), res.i_cmd.copy(), res.meas[:, :len(RIG_CHANNELS)].copy(),
-                         float(res.dt_ctrl))
+        meas = res.meas[:, :len(RIG_CHANNELS)].copy()
+        # the rig's current monitor (physics.sensors.current_monitor; ideal by default)
+        from mract.physics.sensors import apply_current_monitor
+
+        s = self._act.sim.seed if seed is None else seed
+        meas[:, M_I0:M_I0 + 2] = apply_current_monitor(self._act.sensors, meas[:, M_I0:M_I0 + 2], s)
+        return SensorLog(res.t_tick.copy(), res.i_cmd.copy(), meas, float(res.dt_ctrl))
 
 
 def as_bench(bench_or_config) -> Bench:
