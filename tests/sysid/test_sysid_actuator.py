@@ -59,6 +59,22 @@ def test_round_trip_recovers_hidden_parameters(identified):
     assert {"gain_T_per_A", "eddy_time_constant_s", "bw_n", "yield_coefficient_m3", "drag_torque_Nm"} <= set(se)
     for k in ("gain_T_per_A", "eddy_time_constant_s", "yield_coefficient_m3"):
         assert 0 < rel[k] < 0.05 and k not in report["not_identifiable"], k
+    # the fluid response time, a rig fact taken as stated, is also fitted: here it is the stated one
+    check = report["fluid_response_time_check"]
+    assert check["fitted_s"] == pytest.approx(check["stated_s"], rel=0.15)
+    assert not any("fluid response time" in w for w in report["warnings"])
+
+
+def test_a_wrong_fluid_response_time_is_found():
+    """The plant's fluid lags 4 ms where the rig's config says 2 ms (issue 21: k_b then moves ~50 %
+    without a word): the check fits ~4 ms and warns."""
+    from mract.sysid.actuator_fit import virtual_bench_log
+
+    base = config.load("mra-150")
+    slow = base.replace(**HIDDEN, **{"fluid.response_time_s": 0.004})
+    fit = fit_actuator(virtual_bench_log(slow, seed=7), RigSpec.from_actuator(base)).to_dict()
+    assert fit["fluid_response_time_check"]["fitted_s"] == pytest.approx(0.004, rel=0.15)
+    assert any("prefer a fluid response time" in w for w in fit["warnings"])
 
 
 def test_standard_errors_and_the_identifiability_flag():

@@ -404,6 +404,9 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
                      "slipping clutch (lock the output and keep the motor turning)")
     if n_sat < 10:
         warns.append(f"coil: only {n_sat} saturated samples; R and L rest on few points")
+    fluid_check = _fluid_lag_check(b[:s], slip[:s], tq[:s], dt, rig, (k_yield, drag, k_b))
+    if fluid_check["warning"]:
+        warns.append(fluid_check["warning"])
     names = list(_FIELD_NAMES) + ["yield_coefficient_m3", "drag_torque_Nm", "viscous_Nm_s_per_rad"]
     cov = np.zeros((len(names), len(names)))
     cov[:9, :9], cov[9:, 9:] = field_cov, torque_cov
@@ -412,7 +415,43 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
         rel = unc["relative_standard_errors"][name]
         why = "on a bound of the fit" if name in field_bound else f"relative standard error {rel:.0%}"
         warns.append(f"not identifiable: {name} ({why})")
+    unc = {**unc, "fluid_response_time_check": {k: v for k, v in fluid_check.items() if k != "warning"}}
     return ActuatorFit(params, fit_err, val, dt, s, n - s, warns, unc)
+
+
+FLUID_LAG_TOL = 0.5  # warn when the torque data prefer a fluid lag this far (relative) from the stated one
+
+
+def _fluid_lag_check(b, slip, torque, dt, rig: RigSpec, theta) -> dict:
+    """The fluid response time is a rig fact the torque stage takes as stated; here it is also fitted
+    (the torque stage's linear least squares at each lag, minimized over log tau_f in 0.2-50 ms) and
+    the torque parameters' sensitivity to it given (the stated lag halved and doubled). A warning when
+    the data prefer a lag more than FLUID_LAG_TOL away from the stated one."""
+    import dataclasses
+
+    from scipy.optimize import minimize_scalar
+
+    def solve(tau):
+        phi = _torque_regressors(b, slip, dt, dataclasses.replace(rig, fluid_response_time_s=tau))
+        th, *_ = np.linalg.lstsq(phi, torque, rcond=None)
+        return th, float(np.sqrt(np.mean((phi @ th - torque) ** 2)))
+
+    res = minimize_scalar(lambda x: solve(math.exp(x))[1], bounds=(math.log(2e-4), math.log(5e-2)), method="bounded",
+                          options={"xatol": 1e-3})
+    tau_fit = float(math.exp(res.x))
+    stated = rig.fluid_response_time_s
+    names = ("yield_coefficient_m3", "drag_torque_Nm", "viscous_Nm_s_per_rad")
+    sens = {}
+    for f in (0.5, 2.0):
+        th, rmse = solve(stated * f) if stated > 0 else solve(1e-3 * f)
+        sens[f"x{f:g}"] = {**{n: float(t / t0 - 1.0) if t0 != 0 else None for n, t, t0 in zip(names, th, theta)},
+                           "torque_rmse_Nm": rmse}
+    warning = ""
+    if stated > 0 and abs(tau_fit / stated - 1.0) > FLUID_LAG_TOL:
+        warning = (f"torque: the data prefer a fluid response time of {1e3 * tau_fit:.3g} ms, not the stated "
+                   f"{1e3 * stated:.3g} ms (doubling it moves k_b by {100 * sens['x2']['viscous_Nm_s_per_rad']:+.0f} %)")
+    return {"stated_s": stated, "fitted_s": tau_fit, "torque_rmse_stated_Nm": solve(stated)[1] if stated > 0 else None,
+            "torque_rmse_fitted_Nm": float(res.fun), "sensitivity": sens, "warning": warning}
 
 
 def hysteresis_opening(params: dict, i_max: float, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
