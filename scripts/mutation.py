@@ -9,7 +9,13 @@ lookups) sees it; then the target's tests run in-process with pytest (-x) and th
 is put back. Kernel targets run with NUMBA_DISABLE_JIT=1 (the jitted functions are plain Python),
 so a mutant costs its tests, not a compilation.
 
-Usage: python scripts/mutation.py [--target clutch|mechanics|kernel] [--json out.json]
+`--jit`: the kernel target once with the JIT on, as the simulator runs (fastmath): each mutant is
+compiled (its decorator kept, `cache=True` dropped so no cached machine code of the original is
+reused), and every target function that calls it is re-exec'd from its source too, so that its fresh
+compilation binds the mutant (a compiled caller keeps the callee it was compiled with). A mutant
+then costs a compilation of the joint step.
+
+Usage: python scripts/mutation.py [--target clutch|mechanics|kernel] [--jit] [--json out.json]
 Prints one line per surviving mutant and a summary; JSON last.
 """
 
@@ -87,7 +93,25 @@ def _mutate(func: ast.FunctionDef, index: int) -> tuple[ast.FunctionDef, str, in
     return clone, text, getattr(node, "lineno", 0)
 
 
-def run_target(name: str) -> dict:
+def _uncached(func: ast.FunctionDef) -> ast.FunctionDef:
+    """The function with `cache=...` dropped from its decorators' keywords."""
+    for dec in func.decorator_list:
+        if isinstance(dec, ast.Call):
+            dec.keywords = [k for k in dec.keywords if k.arg != "cache"]
+    return func
+
+
+def _callers(funcs, name: str) -> list:
+    """The target functions whose bodies name `name` (they must be recompiled to see its mutant)."""
+    return [f for f in funcs if f.name != name and any(isinstance(n, ast.Name) and n.id == name for n in ast.walk(f))]
+
+
+def _exec(func: ast.FunctionDef, module) -> None:
+    code = compile(ast.fix_missing_locations(ast.Module([func], type_ignores=[])), module.__file__, "exec")
+    exec(code, module.__dict__)
+
+
+def run_target(name: str, jit: bool = False) -> dict:
     module_name, functions, tests = TARGETS[name]
     import pytest
 
@@ -100,47 +124,58 @@ def run_target(name: str) -> dict:
     killed, survived = 0, []
     for func in funcs:
         original = module.__dict__[func.name]
+        callers = _callers(funcs, func.name) if jit else []
+        saved = {c.name: module.__dict__[c.name] for c in callers}
         for i in range(len(mutation_points(func))):
             mutant, text, line = _mutate(func, i)
-            code = compile(ast.fix_missing_locations(ast.Module([mutant], type_ignores=[])), module.__file__, "exec")
             try:
-                exec(code, module.__dict__)
+                _exec(_uncached(mutant) if jit else mutant, module)
+                for c in callers:  # recompiled from source: they bind the mutant
+                    _exec(_uncached(copy.deepcopy(c)), module)
             except Exception:  # a mutant that does not even define itself counts as killed
                 killed += 1
+                module.__dict__[func.name] = original
+                module.__dict__.update(saved)
                 continue
             try:
                 rc = pytest.main(args + ["--tb=no"])
+            except Exception:  # a mutant that does not compile under the JIT is killed
+                rc = 1
             finally:
                 module.__dict__[func.name] = original
+                module.__dict__.update(saved)
             if rc == 0:
                 survived.append(f"{module_name}.{func.name} line {line}: {text}")
             else:
                 killed += 1
     total = killed + len(survived)
     return {"target": name, "tests": tests, "mutants": total, "killed": killed, "survived": survived,
-            "kill_rate": killed / total if total else None}
+            "kill_rate": killed / total if total else None, "jit": jit}
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--target", choices=sorted(TARGETS))
     ap.add_argument("--json", type=Path, help="also write the results here")
+    ap.add_argument("--jit", action="store_true", help="the kernel target with the JIT on (fastmath), see above")
     args = ap.parse_args()
     if args.target:  # one target in this process
-        if args.target == "kernel":
-            # mutants of jitted functions reach their callers only with the JIT off; numba reads this at
-            # import, which run_target does after this line
+        if args.target == "kernel" and not args.jit:
+            # mutants of jitted functions reach their callers only with the JIT off (or recompiled:
+            # --jit); numba reads this at import, which run_target does after this line
             os.environ["NUMBA_DISABLE_JIT"] = "1"
-        result = run_target(args.target)
+        result = run_target(args.target, jit=args.jit and args.target == "kernel")
         print("RESULT " + json.dumps(result))
         return
     results, start = [], time.perf_counter()
-    for name in TARGETS:
+    for name in (["kernel"] if args.jit else TARGETS):
         env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
-        if name == "kernel":
+        if name == "kernel" and not args.jit:
             env["NUMBA_DISABLE_JIT"] = "1"
-        proc = subprocess.run([sys.executable, __file__, "--target", name], env=env, cwd=ROOT,
-                              capture_output=True, text=True)
+        else:
+            env.pop("NUMBA_DISABLE_JIT", None)
+        proc = subprocess.run([sys.executable, __file__, "--target", name] + (["--jit"] if args.jit else []), env=env,
+                              cwd=ROOT, capture_output=True, text=True)
         lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
         if proc.returncode != 0 or not lines:
             raise SystemExit(f"{name}: mutation run failed\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
