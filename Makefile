@@ -40,10 +40,12 @@ bench: $(STAMP)
 	$(PY) benchmarks/arm_throughput.py
 	$(PY) benchmarks/sim_throughput.py
 
-# mutation testing of the clutch law, the joint mechanics and the kernel's joint step (docs/testing.md);
+# mutation testing of the clutch law, the joint mechanics and the kernel's joint step (docs/testing.md),
+# then the kernel's once more with the JIT on (fastmath);
 # minutes, so not part of `make test`
 mutation: $(STAMP)
 	$(PY) scripts/mutation.py
+	$(PY) scripts/mutation.py --jit
 
 # ARM images (STM32F407, QEMU netduinoplus2), the application's host test and the protocol fuzzer;
 # `make test` builds and runs them through tests/firmware_targets and tests/device.
