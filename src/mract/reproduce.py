@@ -11,6 +11,7 @@ from mract.errors import InputError
 from mract.experiments.registry import REGISTRY, load_all
 from mract.report import html
 from mract.report.console import console
+from mract.report.metrics import finite_json
 from mract.report.tables import PAPER_TITLES as PAPERS
 from mract.report.tables import paper_tables
 
@@ -63,7 +64,9 @@ def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False)
             (out / name / "error.txt").write_text(traceback.format_exc())
         timings[name] = time.perf_counter() - start
         console.print(f"    done in {timings[name]:.1f} s")
-    (out / "metrics.json").write_text(json.dumps(all_metrics, indent=2, sort_keys=True, default=float) + "\n")
+    all_metrics = {k: finite_json(v) for k, v in all_metrics.items()}  # strict JSON: no Infinity, no NaN
+    (out / "metrics.json").write_text(json.dumps(all_metrics, indent=2, sort_keys=True, default=float,
+                                                 allow_nan=False) + "\n")
     modes = {name: "full" if full or not REGISTRY[name].quick_kwargs else "quick" for name in chosen}
     (out / "report.md").write_text(render_report(out, chosen, all_metrics, timings, modes, full))
     sections = [html.Section(name, REGISTRY[name].paper, REGISTRY[name].summary, timings[name], modes[name],

@@ -54,6 +54,44 @@ def test_round_trip_recovers_hidden_parameters(identified):
     assert np.linalg.norm(d_fit - d_true) / np.linalg.norm(d_true) < 0.10
     assert set(report["nrmse_validation"]) == {"current", "field", "torque"}
     assert max(report["nrmse_validation"].values()) < 0.02 and "fit_percent_validation" in report
+    # standard errors from the Jacobian beside every field and torque parameter (issue 21)
+    se, rel = report["standard_errors"], report["relative_standard_errors"]
+    assert {"gain_T_per_A", "eddy_time_constant_s", "bw_n", "yield_coefficient_m3", "drag_torque_Nm"} <= set(se)
+    for k in ("gain_T_per_A", "eddy_time_constant_s", "yield_coefficient_m3"):
+        assert 0 < rel[k] < 0.05 and k not in report["not_identifiable"], k
+    # the fluid response time, a rig fact taken as stated, is also fitted: here it is the stated one
+    check = report["fluid_response_time_check"]
+    assert check["fitted_s"] == pytest.approx(check["stated_s"], rel=0.15)
+    assert not any("fluid response time" in w for w in report["warnings"])
+
+
+def test_a_wrong_fluid_response_time_is_found():
+    """The plant's fluid lags 4 ms where the rig's config says 2 ms (issue 21: k_b then moves ~50 %
+    without a word): the check fits ~4 ms and warns."""
+    from mract.sysid.actuator_fit import virtual_bench_log
+
+    base = config.load("mra-150")
+    slow = base.replace(**HIDDEN, **{"fluid.response_time_s": 0.004})
+    fit = fit_actuator(virtual_bench_log(slow, seed=7), RigSpec.from_actuator(base)).to_dict()
+    assert fit["fluid_response_time_check"]["fitted_s"] == pytest.approx(0.004, rel=0.15)
+    assert any("prefer a fluid response time" in w for w in fit["warnings"])
+
+
+def test_standard_errors_and_the_identifiability_flag():
+    """The Jacobian formula against the textbook line fit, and a parameter the data cannot separate."""
+    from mract.sysid import uncertainty
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(0.0, 1.0, 400)
+    y = 2.0 * x + rng.normal(0.0, 0.1, x.size)
+    a = float(x @ y / (x @ x))
+    cov = uncertainty.covariance(x[:, None], y - a * x)
+    assert np.sqrt(cov[0, 0]) == pytest.approx(0.1 / np.sqrt(x @ x), rel=0.1)
+    phi = np.column_stack([x, 2.0 * x])  # two columns the data cannot tell apart
+    theta, *_ = np.linalg.lstsq(phi, y, rcond=None)
+    out = uncertainty.summary(["a", "b"], theta, uncertainty.covariance(phi, y - phi @ theta))
+    assert out["not_identifiable"] == ["a", "b"]
+    assert uncertainty.summary(["a"], [a], cov, on_bound=["a"])["not_identifiable"] == ["a"]
 
 
 def test_written_config_runs_unedited(identified, tmp_path):
@@ -80,3 +118,28 @@ def test_bad_logs():
     with pytest.raises(InputError) as exc:
         fit_actuator(flat, RigSpec(24.0, 500.0, 4.0, 0.01))
     assert "saturat" in exc.value.allowed
+
+
+def test_a_datasheet_current_monitor_is_seen_and_flagged():
+    """The current monitor with datasheet-style noise, offset and a 12-bit ADC (physics.sensors):
+    the readings carry them, R is no longer exact, and the Bouc-Wen beta, gamma the fit cannot pin
+    down any more are flagged not identifiable (issue 21), while the validation NRMSE stays small."""
+    from mract.physics.sensors import CURRENT_MONITOR_DATASHEET as DS
+    from mract.sysid.actuator_fit import virtual_bench_log
+    from mract.sysid.bench import VirtualBench
+
+    base = config.load("mra-150")
+    real = base.replace(**{f"sensors.{k}": v for k, v in DS.items()})
+    rec = VirtualBench(real).run(0.5, 1.0, seed=3).channel("i0_meas_A")[200:]
+    lsb = 2 * DS["current_adc_range_A"] / (2 ** DS["current_adc_bits"] - 1)
+    assert np.allclose((rec + DS["current_adc_range_A"]) / lsb, np.round((rec + DS["current_adc_range_A"]) / lsb))
+    assert np.std(rec) == pytest.approx(DS["current_noise_A"], rel=0.3)
+    assert np.mean(rec) == pytest.approx(1.0 + DS["current_offset_A"], abs=2e-3)
+    ideal = VirtualBench(base).run(0.5, 1.0, seed=3).channel("i0_meas_A")[200:]
+    assert np.ptp(ideal) < 1e-4 and len(np.unique(ideal)) > 50  # the default monitor is ideal: the settling coil
+
+    fit = fit_actuator(virtual_bench_log(real.replace(**HIDDEN), seed=7), RigSpec.from_actuator(base)).to_dict()
+    assert fit["params"]["resistance_ohm"] != pytest.approx(3.4, rel=1e-6)
+    assert {"bw_beta", "bw_gamma"} <= set(fit["not_identifiable"])
+    assert any(w.startswith("not identifiable: bw_beta") for w in fit["warnings"])
+    assert max(fit["nrmse_validation"].values()) < 0.02

@@ -22,7 +22,7 @@ import numpy as np
 from cocotb.task import bridge, resume
 from cocotb.triggers import ReadOnly, RisingEdge
 from common import start
-from fxparams import apply, words, write_words
+from fxparams import FIXED_FORMATS, apply, fits_fixed, words, write_words
 
 from mract.fx import oracle as fx
 
@@ -109,6 +109,11 @@ def run_job(dut, job: dict) -> dict:
     for key, text in job["references"].items():
         ref = parse_reference(text)
         ctrl = CFixedController(models, ref, act.motor.speed_rpm, backend="python", **job.get("options", {}))
+        if hasattr(dut, "status_valid") and not fits_fixed(ctrl.params):
+            # the synthesized build holds dasa-hall's fraction counts; fx_check would refuse (E_FORMAT) this
+            # bench's block, which needs its own synthesis: say so instead of tracking nothing
+            wanted = {k: getattr(ctrl.params, k) for k in FIXED_FORMATS}
+            return {"skipped": f"this bench's block needs fraction counts {wanted}; the build has {FIXED_FORMATS}"}
         ctrl.fx = RtlChain(dut, ctrl.params)
         ctrl.reset()
         res = simulate(act, job["duration_s"], controller=ctrl)
@@ -129,6 +134,8 @@ async def closed_loop(dut):
     await start(dut)
     results = await bridge(run_job)(dut, job)
     Path(job["out"], f"rtl_results{job.get('tag', '')}.json").write_text(json.dumps(results, indent=2))
+    if "skipped" in results:
+        return
     for key, r in results.items():
         assert not r["mismatches"], f"{key}: RTL and oracle differ:\n" + "\n".join(r["mismatches"])
         assert r["ticks"] > 0

@@ -74,35 +74,39 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
         sim.run(top, sim.MODULES[top], "core_loop.tb_core_loop", parameters=params,
                 env={"MRACT_FPGA_JOB": str(out / "rtl_job.json")})
         rtl[build] = json.loads((out / f"rtl_results_{build}.json").read_text())
+        (out / f"rtl_results_{build}.json").unlink()
+        if "skipped" in rtl[build]:
+            continue
         for key in refs:
             z = np.load(out / f"rtl_{build}_{key}.npz")
             traces[(key, RTL_LABEL[build])] = (z["t"], z["ref"], z["torque"], z["i_cmd"])
             (out / f"rtl_{build}_{key}.npz").unlink()
-        (out / f"rtl_results_{build}.json").unlink()
     for name in ("bench_models.pkl", "rtl_job.json"):    # the job's scratch files
         (out / name).unlink()
 
     # "rtl" is the synthesized build (ctrl_unit, FIXED_FORMATS = 1), "rtl_fixed0" the core with the
-    # formats as inputs
-    rmse = {k: {"rtl": rtl["fixed1"][k]["rmse_Nm"], "rtl_fixed0": rtl["fixed0"][k]["rmse_Nm"],
-                "float": floats["hall-pid"][k]["rmse_Nm"]} for k in refs}
+    # formats as inputs; a build whose formats cannot hold this bench's block is reported as skipped
+    ran = [b for b in BUILDS if "skipped" not in rtl[b]]
+    col = {"fixed1": "rtl", "fixed0": "rtl_fixed0"}
+    rmse = {k: {**{col[b]: rtl[b][k]["rmse_Nm"] for b in ran}, "float": floats["hall-pid"][k]["rmse_Nm"]}
+            for k in refs}
     if with_c:
         for k in refs:
             rmse[k]["c"] = floats["c-fixed"][k]["rmse_Nm"]
-    ratio = {b: {k: rtl[b][k]["rmse_Nm"] / rmse[k]["float"] for k in refs} for b in BUILDS}
+    ratio = {b: {k: rtl[b][k]["rmse_Nm"] / rmse[k]["float"] for k in refs} if b in ran else None for b in BUILDS}
     metrics = {
         "references": refs,
         "rmse_Nm": rmse,
         "rtl_over_float_rmse": ratio,
-        "rtl_within_5pct_of_float": bool(all(abs(r - 1.0) <= TOLERANCE for b in ratio for r in ratio[b].values())),
-        "rtl_oracle_mismatches": sum(len(rtl[b][k]["mismatches"]) for b in BUILDS for k in refs),
-        "rtl_oracle_mismatches_by_build": {b: sum(len(rtl[b][k]["mismatches"]) for k in refs) for b in BUILDS},
-        "rtl_ticks": sum(rtl[b][k]["ticks"] for b in BUILDS for k in refs),
+        "rtl_builds_skipped": {b: rtl[b]["skipped"] for b in BUILDS if b not in ran},
+        "rtl_within_5pct_of_float": bool(all(abs(r - 1.0) <= TOLERANCE for b in ran for r in ratio[b].values())),
+        "rtl_oracle_mismatches": sum(len(rtl[b][k]["mismatches"]) for b in ran for k in refs),
+        "rtl_oracle_mismatches_by_build": {b: sum(len(rtl[b][k]["mismatches"]) for k in refs) for b in ran},
+        "rtl_ticks": sum(rtl[b][k]["ticks"] for b in ran for k in refs),
         "rtl_builds": {b: f"{top} {params}" for b, (top, params) in BUILDS.items()},
-        "rmse_true_Nm": {k: {"rtl": rtl["fixed1"][k]["rmse_true_Nm"], "rtl_fixed0": rtl["fixed0"][k]["rmse_true_Nm"],
+        "rmse_true_Nm": {k: {**{col[b]: rtl[b][k]["rmse_true_Nm"] for b in ran},
                              "float": floats["hall-pid"][k]["rmse_true_Nm"]} for k in refs},
-        "max_current_A": {"rtl": max(rtl["fixed1"][k]["max_current_A"] for k in refs),
-                          "rtl_fixed0": max(rtl["fixed0"][k]["max_current_A"] for k in refs),
+        "max_current_A": {**{col[b]: max(rtl[b][k]["max_current_A"] for k in refs) for b in ran},
                           "float": max(floats["hall-pid"][k]["max_current_A"] for k in refs)},
         "duration_s": duration_s, "skip_s": SKIP_S, "control_rate_Hz": 1.0 / models.dt,
         "simulator": "Icarus Verilog 11 + cocotb 2.1",
@@ -126,7 +130,7 @@ def _save(traces, path):
 def _plot(traces, refs, rmse, path):
     fig, axes = figures.subplots(len(refs), 1, size=(9.0, 2.4 * len(refs)))
     for ax, key in zip(axes[:, 0], refs):
-        t, r, _, _ = traces[(key, "rtl")]
+        t, r, _, _ = traces[(key, "hall-pid")]
         w = t <= min(t[-1], 2.5)
         ax.plot(t[w], r[w], "k", lw=1.0, label="desired")
         for c in ("hall-pid", "c-fixed", "rtl", "rtl-fixed0"):

@@ -200,6 +200,16 @@ font-weight:normal}.kind{border-radius:3px;padding:0 6px;font-size:12px}.calibra
 """
 
 
+
+def _kind_badges(kind) -> str:
+    """calibration / validation as badges; a row whose two columns differ has one per column."""
+    if isinstance(kind, str):
+        return f'<span class="kind {kind}">{kind}</span>'
+    paper, ours = kind
+    return (f'<span class="kind {paper}">{paper}</span> (paper\'s method) / '
+            f'<span class="kind {ours}">{ours}</span> (mract)')
+
+
 def _summary_html(metrics: dict) -> str:
     parts = ['<section id="summary"><h2>Summary: the papers\' numbers beside mract\'s</h2>',
              f"<p>{_e(tables.KIND_NOTE)}</p>"]
@@ -209,7 +219,7 @@ def _summary_html(metrics: dict) -> str:
                      "<th>mract, paper's method</th><th>mract, mract's method</th><th>kind</th></tr>")
         for quantity, paper_value, ours_paper, ours_mract, kind in rows:
             parts.append(f'<tr class="paper-row"><td>{_e(quantity)}</td><td>{_e(paper_value)}</td><td>{_e(ours_paper)}</td>'
-                         f'<td>{_e(ours_mract)}</td><td><span class="kind {kind}">{kind}</span></td></tr>')
+                         f'<td>{_e(ours_mract)}</td><td>{_kind_badges(kind)}</td></tr>')
         parts.append("</table>")
     parts.append("</section>")
     return "".join(parts)

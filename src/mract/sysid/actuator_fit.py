@@ -119,15 +119,19 @@ def virtual_bench_log(act, duration_s: float = 37.0, seed: int | None = None) ->
     res = simulate(act, duration_s, currents=currents, motor_rpm=lambda t: bench_program(t, i_max, lo, hi)[1],
                    seed=seed)
     n = res.t_tick.size
-    return {"t_s": res.t_tick, "i_cmd_A": res.i_cmd[:n, 0], "i_meas_A": res.meas[:, M_I0],
+    from mract.physics.sensors import apply_current_monitor
+
+    i_meas = apply_current_monitor(act.sensors, res.meas[:, M_I0], act.sim.seed if seed is None else seed)
+    return {"t_s": res.t_tick, "i_cmd_A": res.i_cmd[:n, 0], "i_meas_A": i_meas,
             "hall_V": res.meas[:, M_HALL0], "torque_Nm": res.meas[:, M_TORQUE], "q_enc_rad": res.meas[:, M_Q],
             "motor_rpm": res.motor_rpm[:n], "_dt": dt_c}
 
 
 def write_bench_log(act, path, duration_s: float = 37.0, seed: int | None = None):
     """``virtual_bench_log`` written as CSV or Parquet with exactly ``LOG_COLUMNS``."""
-    import pandas as pd
     from pathlib import Path
+
+    import pandas as pd
 
     log = virtual_bench_log(act, duration_s, seed)
     frame = pd.DataFrame({c: log[c] for c in LOG_COLUMNS})
@@ -230,11 +234,15 @@ class ActuatorFit:
     n_fit: int
     n_validation: int
     warnings: list = field(default_factory=list)
+    # from the fits' Jacobians (`mract.sysid.uncertainty`): standard_errors, relative_standard_errors,
+    # not_identifiable (on a bound or relative SE > 50 %)
+    uncertainty: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"params": self.params, "nrmse_fit": self.nrmse_fit, "nrmse_validation": self.nrmse_validation,
                 "fit_percent_validation": {k: 100 * (1 - v) for k, v in self.nrmse_validation.items()},
-                "dt": self.dt, "n_fit": self.n_fit, "n_validation": self.n_validation, "warnings": self.warnings}
+                "dt": self.dt, "n_fit": self.n_fit, "n_validation": self.n_validation, "warnings": self.warnings,
+                **self.uncertainty}
 
 
 def _as_arrays(log: dict) -> tuple[dict, float]:
@@ -286,8 +294,9 @@ def _field_phys(q, dt):
     return (g, bsat, alpha, beta, gamma, n, tau_e, frac, tau_c), (math.exp(-h / tau_e), math.exp(-h / tau_c))
 
 
-def fit_field(i, b, dt, i_scale: float) -> tuple[dict, float, list]:
-    """Stage 2 (module doc): the field chain's 9 parameters, the NRMSE of B and bound warnings."""
+def fit_field(i, b, dt, i_scale: float, with_uncertainty: bool = False):
+    """Stage 2 (module doc): the field chain's 9 parameters, the NRMSE of B and bound warnings;
+    with_uncertainty: also (their SI covariance from the fit's Jacobian, the names on a bound)."""
     ic = np.ascontiguousarray(i)
 
     def model(q):
@@ -318,9 +327,15 @@ def fit_field(i, b, dt, i_scale: float) -> tuple[dict, float, list]:
     if best2.cost <= best.cost:
         best = best2
     vals, _ = _field_phys(best.x, dt)
-    warns = [f"field: {nm} ended on its bound" for nm, v, a, c in zip(_FIELD_NAMES, best.x, lo, hi)
-             if v - a <= 1e-6 * (c - a) or c - v <= 1e-6 * (c - a)]
-    return dict(zip(_FIELD_NAMES, map(float, vals))), nrmse(b, model(best.x)), warns
+    bound = [nm for nm, v, a, c in zip(_FIELD_NAMES, best.x, lo, hi) if v - a <= 1e-6 * (c - a) or c - v <= 1e-6 * (c - a)]
+    warns = [f"field: {nm} ended on its bound" for nm in bound]
+    # standard errors from the fit's Jacobian (residuals scaled by span: so is s^2), mapped to SI
+    from mract.sysid import uncertainty
+
+    cov = uncertainty.delta_method(lambda q: _field_phys(q, dt)[0], best.x,
+                                   uncertainty.covariance(best.jac, best.fun))
+    out = dict(zip(_FIELD_NAMES, map(float, vals))), nrmse(b, model(best.x)), warns
+    return (*out, (cov, bound)) if with_uncertainty else out
 
 
 def _torque_regressors(b, slip, dt, rig: RigSpec):
@@ -359,9 +374,13 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
     slip = rig.reducer_beta * arr["motor_rpm"] * RPM - np.gradient(arr["q_enc_rad"], dt)
 
     r_ohm, l_h, n_sat = fit_coil(i_cmd[:s], i[:s], dt, rig)
-    fld, nb_fit, warns = fit_field(i[:s], b[:s], dt, float(np.max(np.abs(i))) or 1.0)
+    fld, nb_fit, warns, (field_cov, field_bound) = fit_field(i[:s], b[:s], dt, float(np.max(np.abs(i))) or 1.0,
+                                                             with_uncertainty=True)
     phi = _torque_regressors(b, slip, dt, rig)
     (k_yield, drag, k_b), *_ = np.linalg.lstsq(phi[:s], arr["torque_Nm"][:s], rcond=None)
+    from mract.sysid import uncertainty
+
+    torque_cov = uncertainty.covariance(phi[:s], arr["torque_Nm"][:s] - phi[:s] @ np.array([k_yield, drag, k_b]))
     params = {"resistance_ohm": r_ohm, "inductance_H": l_h, **fld, "yield_coefficient_m3": float(k_yield),
               "drag_torque_Nm": float(drag), "viscous_Nm_s_per_rad": float(k_b), "hall_offset_V": offset}
     if drag < 0 or k_b < 0:
@@ -386,7 +405,54 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
                      "slipping clutch (lock the output and keep the motor turning)")
     if n_sat < 10:
         warns.append(f"coil: only {n_sat} saturated samples; R and L rest on few points")
-    return ActuatorFit(params, fit_err, val, dt, s, n - s, warns)
+    fluid_check = _fluid_lag_check(b[:s], slip[:s], tq[:s], dt, rig, (k_yield, drag, k_b))
+    if fluid_check["warning"]:
+        warns.append(fluid_check["warning"])
+    names = list(_FIELD_NAMES) + ["yield_coefficient_m3", "drag_torque_Nm", "viscous_Nm_s_per_rad"]
+    cov = np.zeros((len(names), len(names)))
+    cov[:9, :9], cov[9:, 9:] = field_cov, torque_cov
+    unc = uncertainty.summary(names, [params[k] for k in names], cov, field_bound)
+    for name in unc["not_identifiable"]:
+        rel = unc["relative_standard_errors"][name]
+        why = "on a bound of the fit" if name in field_bound else f"relative standard error {rel:.0%}"
+        warns.append(f"not identifiable: {name} ({why})")
+    unc = {**unc, "fluid_response_time_check": {k: v for k, v in fluid_check.items() if k != "warning"}}
+    return ActuatorFit(params, fit_err, val, dt, s, n - s, warns, unc)
+
+
+FLUID_LAG_TOL = 0.5  # warn when the torque data prefer a fluid lag this far (relative) from the stated one
+
+
+def _fluid_lag_check(b, slip, torque, dt, rig: RigSpec, theta) -> dict:
+    """The fluid response time is a rig fact the torque stage takes as stated; here it is also fitted
+    (the torque stage's linear least squares at each lag, minimized over log tau_f in 0.2-50 ms) and
+    the torque parameters' sensitivity to it given (the stated lag halved and doubled). A warning when
+    the data prefer a lag more than FLUID_LAG_TOL away from the stated one."""
+    import dataclasses
+
+    from scipy.optimize import minimize_scalar
+
+    def solve(tau):
+        phi = _torque_regressors(b, slip, dt, dataclasses.replace(rig, fluid_response_time_s=tau))
+        th, *_ = np.linalg.lstsq(phi, torque, rcond=None)
+        return th, float(np.sqrt(np.mean((phi @ th - torque) ** 2)))
+
+    res = minimize_scalar(lambda x: solve(math.exp(x))[1], bounds=(math.log(2e-4), math.log(5e-2)), method="bounded",
+                          options={"xatol": 1e-3})
+    tau_fit = float(math.exp(res.x))
+    stated = rig.fluid_response_time_s
+    names = ("yield_coefficient_m3", "drag_torque_Nm", "viscous_Nm_s_per_rad")
+    sens = {}
+    for f in (0.5, 2.0):
+        th, rmse = solve(stated * f) if stated > 0 else solve(1e-3 * f)
+        sens[f"x{f:g}"] = {**{n: float(t / t0 - 1.0) if t0 != 0 else None for n, t, t0 in zip(names, th, theta)},
+                           "torque_rmse_Nm": rmse}
+    warning = ""
+    if stated > 0 and abs(tau_fit / stated - 1.0) > FLUID_LAG_TOL:
+        warning = (f"torque: the data prefer a fluid response time of {1e3 * tau_fit:.3g} ms, not the stated "
+                   f"{1e3 * stated:.3g} ms (doubling it moves k_b by {100 * sens['x2']['viscous_Nm_s_per_rad']:+.0f} %)")
+    return {"stated_s": stated, "fitted_s": tau_fit, "torque_rmse_stated_Nm": solve(stated)[1] if stated > 0 else None,
+            "torque_rmse_fitted_Nm": float(res.fun), "sensitivity": sens, "warning": warning}
 
 
 def hysteresis_opening(params: dict, i_max: float, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
