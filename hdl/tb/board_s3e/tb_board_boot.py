@@ -17,16 +17,12 @@ import random
 import re
 
 import cocotb
+from board_s3e.tb_board_s3e import board_block, kit, recommit_then_track, upload  # (its test is not collected here)
 from cocotb.clock import Clock
 from cocotb.handle import ArrayObject, HierarchyObject, LogicObject, _LogicArrayObjectBase
 from cocotb.triggers import Timer
-
-from board_s3e.tb_board_s3e import Host, block_words  # (its test is not collected here)
-from bfm.devices import Ltc1407a, Ltc2624, Ltc6912
-from bfm.uart import UartTerminal
 from common import CLK_NS
-from fxparams import golden_cases
-from mract.fx import oracle as fx
+
 from mract.device import frames as F
 from mract.fpga import sim
 
@@ -111,7 +107,6 @@ def randomize(dut, g):
 
 @cocotb.test()
 async def boots_from_random_flip_flops_without_a_button(dut):
-    cpb = int(dut.CLKS_PER_BIT.value)
     g = random.Random(int(os.environ.get("MRACT_BOOT_SEED", "1")))
     dut.BTN_SOUTH.value = 0
     dut.AMP_DOUT.value = 0
@@ -122,33 +117,15 @@ async def boots_from_random_flip_flops_without_a_button(dut):
     await Timer(1, "ns")
     Clock(dut.CLK_50MHZ, CLK_NS, "ns", impl="gpi").start()
     volts = [1.65, 1.65]
-    amp = Ltc6912(dut.AMP_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.AMP_SHDN)
-    Ltc1407a(dut.AD_CONV, dut.SPI_SCK, dut.SPI_MISO, amp, lambda: tuple(volts))
-    Ltc2624(dut.DAC_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.DAC_CLR)
-    term = UartTerminal(dut.RS232_DCE_RXD, dut.RS232_DCE_TXD, bit_ns=cpb * CLK_NS)
-    host = Host(term, cpb * CLK_NS)
+    host, _, _, _ = kit(dut, volts)
     boot = F.parse_stats((await host.reply(F.STATS)).payload)        # the boot announcement
     assert boot == {"ok": 0, "crc": 0, "truncated": 0, "malformed": 0, "replayed": 0, "last_accepted": 0,
                     "chain": None, "state": 0}, boot
-    name, p, _ = next(c for c in golden_cases() if c[0] == "closed-loop-square")
-    p.adc_bits, p.code0 = 14, 8192 - 700
-    words = block_words(p)
-    for k in range(0, len(words), 10):
-        items = [(i, w) for i, w in enumerate(words) if k <= i < k + 10]
-        assert await host.send(F.PARAM, F.param_payload(0, items)) == 0
-    assert await host.send(F.COMMIT, bytes([0])) == 0
+    p = board_block()
+    await upload(host, p)
     assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 0
     first = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(1, [8192, 0]), reply=F.OUTPUT)).payload)
     assert first.tick == 1 and first.state == 1
-    await Timer(2 * int(dut.TICK_DIV.value) * CLK_NS, "ns")          # an ADC tick under way ends
-    assert await host.send(F.COMMAND, F.command_payload(F.CMD_DISENGAGE)) == 0
-    assert await host.send(F.COMMIT, bytes([0])) == 0
-    assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 0
-    oracle = fx.PaperAFx(p)
-    for k in range(10):
-        code, ref = g.randint(0, (1 << 14) - 1), g.randint(-(1 << 17), (1 << 17) - 1)
-        out = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(10 + k, [code, ref]),
-                                              reply=F.OUTPUT)).payload)
-        assert out.outputs == oracle.row(code, ref), (k, out.outputs, oracle.row(code, ref))
+    await recommit_then_track(dut, host, p, g)
     st = await host.send(F.PING, reply=F.STATS)
     assert st["state"] == 1 and st["chain"] == 0, st

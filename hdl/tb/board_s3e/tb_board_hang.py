@@ -18,17 +18,14 @@ import json
 import os
 
 import cocotb
+from board_s3e.tb_board_s3e import board_block, kit, recommit_then_track, upload  # (its test is not collected here)
 from cocotb.clock import Clock
 from cocotb.simtime import get_sim_time
 from cocotb.triggers import ClockCycles, ReadOnly, RisingEdge, Timer
-
-from bfm.devices import Ltc1407a, Ltc2624, Ltc6912
-from bfm.uart import UartTerminal
 from common import CLK_NS, rng
-from fxparams import golden_cases
-from mract.fx import oracle as fx
+
 from mract.device import frames as F
-from board_s3e.tb_board_s3e import Host, block_words  # (its test is not collected here)
+from mract.fx import oracle as fx
 
 LATENCY_BOUND = 12 + 32     # a fill, then the longest update (na = nb = 4: 30 clks) with margin
 
@@ -89,22 +86,13 @@ async def commit_at_every_phase(dut):
     dut.BTN_SOUTH.value = 1
     dut.AMP_DOUT.value = 0
     volts = [1.65, 1.65]
-    amp = Ltc6912(dut.AMP_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.AMP_SHDN)
-    adc = Ltc1407a(dut.AD_CONV, dut.SPI_SCK, dut.SPI_MISO, amp, lambda: tuple(volts))
-    dac = Ltc2624(dut.DAC_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.DAC_CLR)
-    term = UartTerminal(dut.RS232_DCE_RXD, dut.RS232_DCE_TXD, bit_ns=cpb * CLK_NS)
-    host = Host(term, cpb * CLK_NS)
+    host, amp, adc, dac = kit(dut, volts)
     probe = Probe(dut)
     await ClockCycles(dut.CLK_50MHZ, 8)
     dut.BTN_SOUTH.value = 0
     await host.reply(F.STATS)
-    name, p, _ = next(c for c in golden_cases() if c[0] == "closed-loop-square")
-    p.adc_bits, p.code0 = 14, 8192 - 700
-    words = block_words(p)
-    for k in range(0, len(words), 10):
-        items = [(i, w) for i, w in enumerate(words) if k <= i < k + 10]
-        assert await host.send(F.PARAM, F.param_payload(0, items)) == 0
-    assert await host.send(F.COMMIT, bytes([0])) == 0
+    p = board_block()
+    await upload(host, p)
 
     async def commit_at(phase):
         """A COMMIT whose init pulse comes `phase` clks after an update's start; returns the phase
@@ -121,7 +109,7 @@ async def commit_at_every_phase(dut):
             t_next += tick_clks * CLK_NS
         await Timer(t_send - now, "ns")
         n_init = len(inits_asked)
-        await term.send(frame)
+        await host.term.send(frame)
         f = await host.reply(F.ACK)
         assert F.parse_ack(f.payload) == (host.seq, F.COMMIT, 0)
         assert len(inits_asked) == n_init + 1
@@ -146,7 +134,7 @@ async def commit_at_every_phase(dut):
     host.seq += 1
     t0 = get_sim_time("ns")
     frame = F.encode(F.COMMIT, host.seq, bytes([0]))
-    await term.send(frame)
+    await host.term.send(frame)
     await host.reply(F.ACK)
     delay_ns[0] = inits_asked[-1] - t0 - frame_ns(frame)     # from the frame's last bit
     assert delay_ns[0] % CLK_NS == 0
@@ -187,16 +175,7 @@ async def commit_at_every_phase(dut):
     assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 0
     first = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(1, [8192, 0]), reply=F.OUTPUT)).payload)
     assert first.tick == 1 and first.state == 1
-    await Timer(2 * tick_clks * CLK_NS, "ns")         # an ADC tick under way finishes
-    assert await host.send(F.COMMAND, F.command_payload(F.CMD_DISENGAGE)) == 0
-    assert await host.send(F.COMMIT, bytes([0])) == 0
-    assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 0
-    oracle = fx.PaperAFx(p)
-    for k in range(10):
-        code, ref = g.randint(0, (1 << 14) - 1), g.randint(-(1 << 17), (1 << 17) - 1)
-        out = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(10 + k, [code, ref]),
-                                              reply=F.OUTPUT)).payload)
-        assert out.outputs == oracle.row(code, ref), k
+    await recommit_then_track(dut, host, p, g)
     st = await host.send(F.PING, reply=F.STATS)
     assert st["state"] == 1
     adc.finish()

@@ -70,6 +70,49 @@ class Host:
         return F.parse_stats(f.payload) if reply == F.STATS else f
 
 
+def board_block():
+    """A dasa-hall block at the synthesized formats (vectors' closed-loop square), re-pointed to the
+    board's 14-bit offset-binary ADC."""
+    _, p, _ = next(c for c in golden_cases() if c[0] == "closed-loop-square")
+    p.adc_bits, p.code0 = 14, 8192 - 700
+    return p
+
+
+async def upload(host, p) -> None:
+    """The block as PARAM frames (ten words a frame), then its COMMIT: each must be ACKed with 0."""
+    words = block_words(p)
+    for k in range(0, len(words), 10):
+        items = [(i, w) for i, w in enumerate(words) if k <= i < k + 10]
+        assert await host.send(F.PARAM, F.param_payload(0, items)) == 0
+    assert await host.send(F.COMMIT, bytes([0])) == 0
+
+
+def kit(dut, volts: list[float]):
+    """The kit's chips on the board's pins (the ADC reads `volts`) and a host on its UART:
+    (host, amp, adc, dac)."""
+    cpb = int(dut.CLKS_PER_BIT.value)
+    amp = Ltc6912(dut.AMP_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.AMP_SHDN)
+    adc = Ltc1407a(dut.AD_CONV, dut.SPI_SCK, dut.SPI_MISO, amp, lambda: tuple(volts))
+    dac = Ltc2624(dut.DAC_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.DAC_CLR)
+    term = UartTerminal(dut.RS232_DCE_RXD, dut.RS232_DCE_TXD, bit_ns=cpb * CLK_NS)
+    return Host(term, cpb * CLK_NS), amp, adc, dac
+
+
+async def recommit_then_track(dut, host, p, g, n: int = 10) -> None:
+    """Once an ADC tick under way has ended: DISENGAGE, COMMIT the block again, ENGAGE; then n random
+    SAMPLEs, each OUTPUT equal to a fresh oracle's row (the COMMIT restarted the chain)."""
+    await Timer(2 * int(dut.TICK_DIV.value) * CLK_NS, "ns")
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_DISENGAGE)) == 0
+    assert await host.send(F.COMMIT, bytes([0])) == 0
+    assert await host.send(F.COMMAND, F.command_payload(F.CMD_ENGAGE)) == 0
+    oracle = fx.PaperAFx(p)
+    for k in range(n):
+        code, ref = g.randint(0, (1 << 14) - 1), g.randint(-(1 << 17), (1 << 17) - 1)
+        out = F.parse_output((await host.send(F.SAMPLE, F.sample_payload(10 + k, [code, ref]),
+                                              reply=F.OUTPUT)).payload)
+        assert out.outputs == oracle.row(code, ref), (k, out.outputs, oracle.row(code, ref))
+
+
 async def core_monitor(dut, log, starts):
     """(hall_code, t_ref, t_s, t_hat, i_cmd) of every control update, read at the core's ports."""
     u = dut.u_ctrl
@@ -96,18 +139,13 @@ async def commit_monitor(dut, inits):
 
 @cocotb.test()
 async def closed_loop_with_frames(dut):
-    cpb = int(dut.CLKS_PER_BIT.value)
     shift = int(dut.DAC_SHIFT.value)
     g = rng("board")
     Clock(dut.CLK_50MHZ, CLK_NS, "ns", impl="gpi").start()
     dut.BTN_SOUTH.value = 1
     dut.AMP_DOUT.value = 0
     volts = [1.65, 1.65]
-    amp = Ltc6912(dut.AMP_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.AMP_SHDN)
-    adc = Ltc1407a(dut.AD_CONV, dut.SPI_SCK, dut.SPI_MISO, amp, lambda: tuple(volts))
-    dac = Ltc2624(dut.DAC_CS, dut.SPI_SCK, dut.SPI_MOSI, dut.DAC_CLR)
-    term = UartTerminal(dut.RS232_DCE_RXD, dut.RS232_DCE_TXD, bit_ns=cpb * CLK_NS)
-    host = Host(term, cpb * CLK_NS)
+    host, amp, adc, dac = kit(dut, volts)
     log, starts, inits = [], [], []
     cocotb.start_soon(core_monitor(dut, log, starts))
     cocotb.start_soon(commit_monitor(dut, inits))
@@ -118,9 +156,7 @@ async def closed_loop_with_frames(dut):
     assert boot == {"ok": 0, "crc": 0, "truncated": 0, "malformed": 0, "replayed": 0, "last_accepted": 0,
                     "chain": None, "state": 0}, boot
 
-    # a dasa-hall block at the synthesized formats, re-pointed to the board's 14-bit offset-binary ADC
-    name, p, _ = next(c for c in golden_cases() if c[0] == "closed-loop-square")
-    p.adc_bits, p.code0 = 14, 8192 - 700
+    p = board_block()
     words = block_words(p)
     bad = list(words)
     bad[29] = -1                                       # kp < 0: validate_paper_a's E_RANGE
@@ -146,11 +182,11 @@ async def closed_loop_with_frames(dut):
     # rejected frames are never acted on, only counted: a bad CRC, a truncated body, a replay, an unknown type
     f = bytearray(F.encode(F.COMMAND, host.seq + 1, F.command_payload(F.CMD_DISENGAGE)))
     f[-2] ^= 0x01 if f[-2] ^ 0x01 not in (0x7D, 0x7E) else 0x02
-    await term.send(bytes(f))
-    await term.send(F.encode(F.COMMAND, host.seq + 1, F.command_payload(F.CMD_DISENGAGE))[:5] + b"\x7e")
-    await term.send(F.encode(F.COMMAND, host.seq, F.command_payload(F.CMD_DISENGAGE)))
+    await host.term.send(bytes(f))
+    await host.term.send(F.encode(F.COMMAND, host.seq + 1, F.command_payload(F.CMD_DISENGAGE))[:5] + b"\x7e")
+    await host.term.send(F.encode(F.COMMAND, host.seq, F.command_payload(F.CMD_DISENGAGE)))
     head = struct.pack("<BBH", 0, 0x09, host.seq + 1)                     # TYPE 0x09 does not exist
-    await term.send(bytes((F.FLAG,)) + F.escape(head + struct.pack("<H", F.crc16(head))) + bytes((F.FLAG,)))
+    await host.term.send(bytes((F.FLAG,)) + F.escape(head + struct.pack("<H", F.crc16(head))) + bytes((F.FLAG,)))
     st = await host.send(F.PING, reply=F.STATS)
     assert st == {"ok": good + 1, "crc": 1, "truncated": 1, "malformed": 1, "replayed": 1,
                   "last_accepted": good, "chain": 0, "state": 1}, st
