@@ -110,12 +110,18 @@ def model_bandwidth_hz(ctrl, models, torque_Nm: float, f_lo_hz: float, f_max_hz:
     the model stays above -3 dB up to f_max_hz."""
     f = np.logspace(math.log10(f_lo_hz), math.log10(f_max_hz), 600)
     g = np.abs(closed_loop(ctrl, models, torque_Nm, 2 * math.pi * f))
-    db = 20.0 * np.log10(g / g[0])
-    below = np.nonzero(db < -3.0)[0]
+    return bandwidth_hz(f, 20.0 * np.log10(g / g[0]))
+
+
+def bandwidth_hz(freqs, gain_db, level_db: float = -3.0) -> float:
+    """First crossing of level_db, interpolated linearly in (log f, dB); inf if never crossed."""
+    f = np.asarray(freqs, float)
+    g = np.asarray(gain_db, float)
+    below = np.nonzero(g < level_db)[0]
     if below.size == 0:
         return math.inf
-    j = int(below[0])
-    if j == 0:
+    k = int(below[0])
+    if k == 0:
         return float(f[0])
-    x0, x1 = math.log10(f[j - 1]), math.log10(f[j])
-    return float(10 ** (x0 + (-3.0 - db[j - 1]) * (x1 - x0) / (db[j] - db[j - 1])))
+    x0, x1 = math.log10(f[k - 1]), math.log10(f[k])
+    return float(10 ** (x0 + (level_db - g[k - 1]) * (x1 - x0) / (g[k] - g[k - 1])))

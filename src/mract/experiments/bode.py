@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from mract import config
+from mract.control.linear_response import bandwidth_hz
 from mract.control.torque import limits_summary, make_controller, sine_response, tracking_metrics
 from mract.experiments.registry import register
 from mract.report import figures
@@ -61,18 +62,6 @@ UNSATURATED_RAIL_FRACTION = 0.05  # issue 21: "unsaturated" = under 5 % of the w
 THD_HARMONICS = 10
 
 
-def bandwidth_hz(freqs, gain_db, level_db: float = -3.0) -> float:
-    """First crossing of level_db, interpolated linearly in (log f, dB); inf if never crossed."""
-    f = np.asarray(freqs, float)
-    g = np.asarray(gain_db, float)
-    below = np.nonzero(g < level_db)[0]
-    if below.size == 0:
-        return math.inf
-    k = int(below[0])
-    if k == 0:
-        return float(f[0])
-    x0, x1 = math.log10(f[k - 1]), math.log10(f[k])
-    return float(10 ** (x0 + (level_db - g[k - 1]) * (x1 - x0) / (g[k] - g[k - 1])))
 
 
 def phase_bandwidth_hz(freqs, phase_deg, level_deg: float = -90.0) -> float:

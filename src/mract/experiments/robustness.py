@@ -151,7 +151,8 @@ def _margins_on(models, gains, torque_Nm: float) -> tuple[float, float]:
 def _plant_metrics(act, gains, kept: dict, margins: tuple[float, float], nominal_margins) -> dict:
     """One plant's row: the verdict at every demand (`verdicts.stability_verdict`), its worst over the
     demands, the tracking figures and the margins of the controller that runs on it."""
-    from mract.experiments.bode import bandwidth_hz, response_curve
+    from mract.control.linear_response import bandwidth_hz
+    from mract.experiments.bode import response_curve
     from mract.experiments.verdicts import stability_verdict
 
     points = [kept[("bode", k)] for k in range(len(BANDWIDTH_FREQS_HZ))]
