@@ -41,29 +41,61 @@ def _rows(key: str, v) -> list[tuple[str, str]]:
     return [(key, _fmt(v))]
 
 
-def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False) -> dict:
+# measured quick-mode minutes of the slowest experiments (make demo, 18 Dec 2026): started first when
+# experiments run side by side, so the longest does not start last
+SLOWEST_FIRST = ("firmware", "fpga-tracking", "design-mra", "robustness")
+
+
+def _run_one(name: str, out: Path, kwargs: dict) -> tuple[dict, str | None, float]:
+    """One experiment: (metrics, traceback or None, seconds). A failure is kept, not raised: the
+    report shows which experiment broke and why."""
+    load_all()
+    start = time.perf_counter()
+    try:
+        metrics, trace = REGISTRY[name].run(None, out / name, **kwargs), None
+    except Exception as exc:
+        metrics, trace = {"error": f"{type(exc).__name__}: {exc}"}, traceback.format_exc()
+    return metrics, trace, time.perf_counter() - start
+
+
+def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False, jobs: int = 1) -> dict:
+    """Run the experiments (all, or `names`), `jobs` at a time in their own processes (1: one after the
+    other in this process), then write metrics.json, report.md and report.html into out."""
     load_all()
     chosen = sorted(REGISTRY) if names is None else names
     for name in chosen:
         if name not in REGISTRY:
             raise InputError("--only", name, "registered experiments: " + ", ".join(sorted(REGISTRY)))
+    if not jobs >= 1:
+        raise InputError("--jobs", jobs, "an integer >= 1")
     out.mkdir(parents=True, exist_ok=True)
     all_metrics: dict[str, dict] = {}
     timings: dict[str, float] = {}
     failed = []
-    for i, name in enumerate(chosen, 1):
-        exp = REGISTRY[name]
-        console.print(f"[{i}/{len(chosen)}] {name}: {exp.summary}")
-        start = time.perf_counter()
-        try:
-            all_metrics[name] = exp.run(None, out / name, **({} if full else exp.quick_kwargs))
-        except Exception as exc:  # keep going: the report shows which experiment broke and why
+    kwargs = {name: {} if full else REGISTRY[name].quick_kwargs for name in chosen}
+
+    def finished(k: int, name: str, result) -> None:
+        all_metrics[name], trace, timings[name] = result
+        if trace is not None:
             failed.append(name)
-            all_metrics[name] = {"error": f"{type(exc).__name__}: {exc}"}
             (out / name).mkdir(parents=True, exist_ok=True)
-            (out / name / "error.txt").write_text(traceback.format_exc())
-        timings[name] = time.perf_counter() - start
-        console.print(f"    done in {timings[name]:.1f} s")
+            (out / name / "error.txt").write_text(trace)
+        console.print(f"[{k}/{len(chosen)}] {name}: {REGISTRY[name].summary}")
+        console.print(f"    {'failed' if trace else 'done'} in {timings[name]:.1f} s")
+
+    if jobs == 1:
+        for k, name in enumerate(chosen, 1):
+            finished(k, name, _run_one(name, out, kwargs[name]))
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        order = sorted(chosen, key=lambda n: SLOWEST_FIRST.index(n) if n in SLOWEST_FIRST else len(SLOWEST_FIRST))
+        console.print(f"running {len(chosen)} experiments, {jobs} at a time")
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_run_one, name, out, kwargs[name]): name for name in order}
+            for k, fut in enumerate(as_completed(futures), 1):
+                finished(k, futures[fut], fut.result())
     all_metrics = {k: finite_json(v) for k, v in all_metrics.items()}  # strict JSON: no Infinity, no NaN
     (out / "metrics.json").write_text(json.dumps(all_metrics, indent=2, sort_keys=True, default=float,
                                                  allow_nan=False) + "\n")

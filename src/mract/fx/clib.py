@@ -41,16 +41,21 @@ def build_host(sanitize: bool = False, build_dir: Path | None = None) -> Path:
 
     sanitize=True builds with clang, AddressSanitizer and UndefinedBehaviorSanitizer.
     """
+    import fcntl
+    import os
+
     out = Path(build_dir) if build_dir is not None else BUILD / ("asan" if sanitize else "host")
     cmd = [_tool("cmake"), "-S", str(FIRMWARE), "-B", str(out), "-DCMAKE_BUILD_TYPE=Release"]
     env = None
     if sanitize:
         cmd.append("-DMRACT_FX_SANITIZE=ON")
-        import os
-
         env = dict(os.environ, CC=shutil.which("clang") or "cc")
-    _run(cmd, env=env)
-    _run([_tool("cmake"), "--build", str(out), "-j", "2"])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # one build at a time per directory: experiments run side by side (`mract reproduce --jobs`) share it
+    with open(out.parent / f".{out.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        _run(cmd, env=env)
+        _run([_tool("cmake"), "--build", str(out), "-j", "2"])
     return out
 
 
