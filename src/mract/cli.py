@@ -115,15 +115,13 @@ def reproduce(out: Path = typer.Option(Path("reports"), "--out", help="output di
               only: Optional[str] = typer.Option(None, "--only", help="comma-separated experiment names"),
               full: bool = typer.Option(False, "--full", help="run every experiment's complete set (default: the "
                                         "quick mode, a shorter run of each that keeps its headline figure)"),
-              jobs: Optional[int] = typer.Option(None, "--jobs", help="experiments run side by side, each in its own "
-                                                 "process (default: one per CPU core; 1: one after the other)")):
+              jobs: int = typer.Option(1, "--jobs", help="experiments run side by side, each in its own process "
+                                       "(1: one after the other; more pays once the numba and build caches are warm)")):
     """Run every registered experiment and write report.html, report.md and metrics.json keyed by experiment."""
-    import os
-
     from mract.reproduce import reproduce_all
 
     names = [s.strip() for s in only.split(",")] if only else None
-    reproduce_all(out, names, full=full, jobs=os.cpu_count() or 1 if jobs is None else jobs)
+    reproduce_all(out, names, full=full, jobs=jobs)
 
 
 def _register_subcommands() -> None:
