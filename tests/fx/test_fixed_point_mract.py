@@ -187,9 +187,9 @@ def test_open_loop_within_the_bound_smooth_references(mra):
 
 
 def test_open_loop_within_the_bound_steps_and_windup(mra):
-    """Reference steps of up to 100 N m (the lead's dv saturates at its s32 range, 2^19 codes/s:
-    the bound carries the float value's excess) with the Hall reading held at the bottom of its
-    range (the PI winds up to +i_max), then released to the top."""
+    """Reference steps of up to 100 N m (the lead's dv, in codes per tick, holds them: before issue 18
+    it saturated at 2^19 codes/s) with the Hall reading held at the bottom of its range (the PI
+    winds up to +i_max), then released to the top."""
     import numpy as np
 
     act, models = mra
@@ -199,7 +199,31 @@ def test_open_loop_within_the_bound_steps_and_windup(mra):
     codes = np.where(np.arange(n) < 1000, lo, hi).round()
     w = _open_loop(models, refs, codes)
     assert w["v_ref"][1] < 0.05
-    # the saturated lead is where the integer chain departs from float (v_s by ~3.8e5 codes, i_ff by
-    # ~3 A on a step, measured); the bound, carrying the excess, is attained to >= 30 % there
-    assert w["v_s"][0] > 1e4 and w["v_s"][2] >= 0.3
+    # the lead no longer saturates (it did: v_s off by ~3.8e5 codes, i_ff by ~3 A on these steps; now
+    # 2.9 codes, tau_e/dt's rounding on a lead of ~4e5 codes, and 2e-4 A, measured)
+    assert w["v_s"][0] < 10.0 and w["i_ff"][0] < 0.05
 
+
+
+def _codes_per_second_lead(ctrl, p):
+    """The lead as it was before issue 18: dv in Q19.12 codes/s (gain (1 - a)/dt, tau_e in s, the
+    threshold in codes/s), so it saturates at 2^19 codes/s (the negative control)."""
+    dt, lsb = ctrl.dt, ctrl.adc.lsb_V
+    a = ctrl.tau_d / (ctrl.tau_d + dt)
+    gd, gd_f = fx.quantize((1.0 - a) / dt, "lead gain")
+    tau_e, tau_e_f = fx.quantize(ctrl.tau_e, "tau_e")
+    return dataclasses.replace(p, gd=gd, gd_f=gd_f, tau_e=tau_e, tau_e_f=tau_e_f, dv_th=fx._s32(1e-6 / lsb, fx.H_FRAC, "dv_th"))
+
+
+def test_dv_steps_within_0_05_A_of_float(mra):
+    """Issue 18 item 7, the `firmware` experiment's dv_step_max_diff_A: on mra-150's closed loop the
+    20 -> 60, 20 -> 120 and 120 -> 20 N m steps keep i_ff and i_cmd within 0.05 A of the float
+    controller on every tick (measured 1.1e-4, 1.1e-4, 1.9e-4 A); the old codes-per-second lead, same
+    runs, is off by 1.81, 1.28 and 3.13 A."""
+    from mract.control.c_fixed import DV_STEPS, dv_step_max_diff
+
+    act, models = mra
+    new = dv_step_max_diff(act, models, backend="python")
+    assert set(new) == set(DV_STEPS) and all(v <= 0.05 for v in new.values()), new
+    old = dv_step_max_diff(act, models, backend="python", block=_codes_per_second_lead)
+    assert all(v > 0.5 for v in old.values()), old

@@ -187,3 +187,44 @@ def firmware_metrics(duration_s: float = 2.0) -> dict:
             "vectors_by_chain": {k: {"matched": m, "total": t} for k, (m, t) in per_chain.items()},
             "max_abs_diff_vs_float": float(diff),
             "estimate_bound_Nm": float(paper_a_bounds(ctrl, ctrl.params, ctrl.adc)["estimate_bound_Nm"])}
+
+
+# issue 18 item 7: the lead's dv on large reference steps (mra-150, paper B's bench)
+DV_STEPS = {"20->60": (20.0, 60.0), "20->120": (20.0, 120.0), "120->20": (120.0, 20.0)}  # N m
+
+
+def dv_step_max_diff(act, models, steps: dict | None = None, duration_s: float = 0.3, t_step_s: float = 0.05,
+                     backend: str = "c", block=None) -> dict:
+    """{step: max over every tick of |i_fixed - i_float|, A} for torque reference steps a -> b (N m).
+
+    The mract chain in fixed point (`c-fixed`, chain="mract", the bench's Hall ADC) closes the loop on
+    `act` with the step reference (at `t_step_s`, `duration_s` long: > 100 lead filter time constants);
+    the float `MractController` with the same gains is then fed the same ticks (the same Hall ADC codes,
+    as volts, and the same reference). The difference is the larger of the feedforward's |i_ff| and
+    the command's |i_cmd| on each tick. `block`, if given, maps the converted parameter block to the
+    one run (a negative control: the old codes-per-second lead)."""
+    from mract.fx.oracle import W16, MractFx
+    from mract.sim.layout import N_M
+    from mract.sim.loop import simulate
+    from mract.sim.signals import parse_reference
+
+    out = {}
+    for key, (a, b) in (steps or DV_STEPS).items():
+        ref = parse_reference(f"step:amp={b - a},offset={a},t0={t_step_s}")
+        ctrl = CFixedMract(models, ref, act.motor.speed_rpm, backend=backend, adc_bits=act.sensors.hall_adc_bits,
+                           adc_range_V=act.sensors.hall_adc_range_V)
+        if block is not None:
+            ctrl.params = block(ctrl, ctrl.params)
+            ctrl.fx = MractFx(ctrl.params) if backend == "python" else MractC(ctrl.params)
+        simulate(act, duration_s, controller=ctrl)
+        t_q = np.array([r for (_, r), _ in ctrl.log]) * 2.0 ** -W16  # the references the chain saw
+        n, dt = len(t_q), models.dt
+        flt = MractController(models, lambda t: t_q[np.minimum(np.round(np.asarray(t) / dt).astype(int), n - 1)], act.motor.speed_rpm,
+                              gains=ctrl.gains)
+        meas, worst = np.zeros(N_M), 0.0
+        for k, ((code, _), o) in enumerate(ctrl.log):
+            meas[M_HALL0] = code * ctrl.adc.lsb_V
+            i = flt.step(k * models.dt, meas)[0]
+            worst = max(worst, abs(o[2] * 2.0 ** -I_FRAC - flt.i_ff), abs(o[3] * 2.0 ** -I_FRAC - i))
+        out[key] = float(worst)
+    return out

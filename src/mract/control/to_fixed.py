@@ -78,8 +78,12 @@ def mract_from_controller(ctrl, adc: Adc) -> MractParams:
     h_dn = fx_map(m.hall_of_current_down.x, codes(m.hall_of_current_down.y), I_FRAC, H_FRAC, "hall_of_current_down")
     a = ctrl.tau_d / (ctrl.tau_d + dt)
     q = quantize
-    gd, gd_f = q((1.0 - a) / dt, "lead gain")
-    tau_e, tau_e_f = q(ctrl.tau_e, "tau_e")
+    # the lead's dv is held in codes per tick (docs/fixed-point.md section 4): its gain is 1 - a in
+    # Q0.17 beside a (so a + g = 1 exactly and |dv| follows |v_ref - v_prev|, proofs
+    # `mract_lead_dv_bounded`), the eddy lag is in ticks and the branch threshold in codes per tick
+    ad = min(round_half_away(a * (1 << 17)), M18)
+    gd, gd_f = ((1 << 17) - ad, 17) if ad > 0 else (1 << 16, 16)
+    tau_e, tau_e_f = q(ctrl.tau_e / dt, "tau_e/dt")
     f = ctrl.f
     inv, inv_f = q(1.0 / (1.0 - f), "1/(1-f)")
     k_c, k_c_f = q(1.0 - ctrl.decay_c if f > 0 else 0.0, "creep step", max_frac=40)
@@ -89,8 +93,8 @@ def mract_from_controller(ctrl, adc: Adc) -> MractParams:
     ki, ki_f = q(ctrl.pid.ki * ctrl.pid.dt * lsb, "ki_dt", min_frac=16)
     return MractParams(
         adc_bits=adc.bits, t_lo=_s32(ctrl.t_lo, W16, "t_lo"), t_hi=_s32(ctrl.t_hi, W16, "t_hi"), t_of_h=t_of_h,
-        h_up=h_up, h_down=h_dn, hyst=int(bool(ctrl.hyst)), dv_th=_s32(1e-6 / lsb, H_FRAC, "dv_th"),
-        ad=min(round_half_away(a * (1 << 17)), M18), gd=gd, gd_f=gd_f, tau_e=tau_e, tau_e_f=tau_e_f,
+        h_up=h_up, h_down=h_dn, hyst=int(bool(ctrl.hyst)), dv_th=_s32(1e-6 / lsb * dt, H_FRAC, "dv_th"),
+        ad=ad, gd=gd, gd_f=gd_f, tau_e=tau_e, tau_e_f=tau_e_f,
         creep=int(f > 0), f_c=min(round_half_away(f * (1 << 17)), M18), inv_1mf=inv, inv_1mf_f=inv_f,
         k_c=k_c, k_c_f=k_c_f, k_h=k_h, k_h_f=k_h_f, k_f=k_f, k_f_f=k_f_f, kp=kp, kp_f=kp_f, ki=ki, ki_f=ki_f,
         i_max=to_q(ctrl.i_max, I_FRAC))

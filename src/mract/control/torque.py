@@ -266,6 +266,7 @@ class MractController(_Base):
         if self.f > 0.0:
             i_ff = (i_ff - self.f * self.x_s) / (1.0 - self.f)
         i_ff = min(max(i_ff, -self.i_max), self.i_max)
+        self.i_ff = i_ff  # the feedforward of this tick (the fixed-point chain's i_ff output)
         # the same low-pass on the reading and on the expected reading (which also carries the Hall lag)
         self.v_exp = v_ref + (self.v_exp - v_ref) * self.a_h
         self.v_exp_f = self.v_exp + (self.v_exp_f - self.v_exp) * self.a_f

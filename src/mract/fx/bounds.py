@@ -405,15 +405,15 @@ class MractBound:
     """Running bound of the mract chain (`oracle.MractFx`, spec section 4) against the float
     `MractController` it was converted from, for the same Hall ADC codes and Q15.16 references.
 
-    Units: Hall signals in ADC codes, dv in codes/s, currents in A. Per step (h12 = 2^-13 codes,
+    Units: Hall signals in ADC codes, dv in codes per tick (the float dv times dt), currents in A. Per step (h12 = 2^-13 codes,
     h14 = 2^-15 A, h28 = 2^-29 A the roundings):
         E_vref = map bound of t_of_h (+ its slope times the clamp limits' rounding when clamped)
         E_dv   = ad_q E_dv + |dad| |dv| + h12 + gd_q E_dvref + |dgd| |v_ref - v_prev| + h12, E_dvref the
                  error of v_ref - v_prev (`_InvMap.diff_error`: the slopes' difference times the step on
                  one segment, else E_vref + E_vprev)
-        E_vs   = E_vref + tau_e,q E_dv + |dtau_e| |dv| + h12
-                 (dv, v_s and their products add how far the float value lies beyond the s32 range, `_excess`: a
-                 steep reference step saturates dv, Q19.12 codes/s, at 2^19 codes/s)
+        E_vs   = E_vref + tau_e,q E_dv + |dtau_e| |dv| + h12 (tau_e in ticks)
+                 (dv, v_s and their products add how far the float value lies beyond the s32 range, `_excess`;
+                 dv in codes per tick stays within |v_ref - v_prev|, so on its own it no longer saturates)
         branch: the same on both sides unless |dv| came within E_dv + |dth| of the threshold since
                 the last certain switch; while it may differ E_iff adds |up^-1(v_s) - down^-1(v_s)|
         E_iff  = map error at v_s (`_InvMap.error`), creep: inv_q (E_iff + f_q (E_xs + h14) + |df| |x_s|
@@ -439,9 +439,10 @@ class MractBound:
         self.d_tlim = max(abs(t_lo - ctrl.t_lo), abs(t_hi - ctrl.t_hi))
         a = ctrl.tau_d / (ctrl.tau_d + dt)
         self.ad = _Coef(p.ad, 17, a)
-        self.gd = _Coef(p.gd, p.gd_f, (1.0 - a) / dt)
-        self.tau_e = _Coef(p.tau_e, p.tau_e_f, ctrl.tau_e)
-        self.th = 1e-6 * cod
+        self.dt = dt
+        self.gd = _Coef(p.gd, p.gd_f, 1.0 - a)  # dv in codes per tick
+        self.tau_e = _Coef(p.tau_e, p.tau_e_f, ctrl.tau_e / dt)
+        self.th = 1e-6 * cod * dt
         self.d_th = abs(p.dv_th * 2.0 ** -fx.H_FRAC - self.th)
         f = ctrl.f
         self.f = _Coef(p.f_c, 17, f)
@@ -488,14 +489,14 @@ class MractBound:
         meas[M_HALL0] = code * lsb
         i = c.step(t, meas)[0]
         # lead
-        dv0c, dv = dv0 / lsb, c.dv / lsb
+        dv0c, dv = dv0 / lsb * self.dt, c.dv / lsb * self.dt  # codes per tick
         e["dv"] = (self.ad.q * e["dv"] + self.ad.d * abs(dv0c) + h12 + self.gd.q * e_dvref
                    + self.gd.d * abs(v_ref - v_prev0) + h12
                    + _excess(self.gd.v * (v_ref - v_prev0), fx.H_FRAC) + _excess(dv, fx.H_FRAC))
         e["v_prev"] = e_vref
-        v_s = v_ref + c.tau_e * dv
+        v_s = v_ref + self.tau_e.v * dv
         e_vs = (e_vref + self.tau_e.q * e["dv"] + self.tau_e.d * abs(dv) + h12
-                + _excess(c.tau_e * dv, fx.H_FRAC) + _excess(v_s, fx.H_FRAC))
+                + _excess(self.tau_e.v * dv, fx.H_FRAC) + _excess(v_s, fx.H_FRAC))
         # hysteresis branch
         if c.hyst:
             m = e["dv"] + self.d_th
