@@ -14,7 +14,7 @@ from mract.fx import proofs as P
 
 def test_every_property_is_proved():
     res = P.prove_all()
-    assert set(res) == set(P.PROPERTIES) and len(res) == 5
+    assert set(res) == set(P.PROPERTIES) and len(res) == 6
     assert all(r["proved"] for r in res.values()), {k: r["counterexample"] for k, r in res.items()}
 
 
@@ -90,3 +90,30 @@ def test_encodings_agree_with_the_oracle():
 def test_motor_encoding_agrees(req, top):
     _, v, m = P.encode_motor()
     assert _eval(m, {v["motor_req"]: req, v["motor_max"]: top}) == min(max(req, -top), top)
+
+
+def test_lead_bound_needs_a_first_order_filter_and_matches_the_oracle():
+    """mract_lead_dv_bounded (issue 18 item 7): without a + g <= 1 (the old codes-per-second gain,
+    (1 - a)/dt) z3 finds a dv that grows past its inputs; its rounding constraints accept exactly the
+    oracle's values (the lead as fx.MractFx computes it, gd_f = 17)."""
+    ok, model = P.prove(P.encode_lead(first_order=False)[0])
+    assert not ok and model
+    rng = random.Random(7)
+    prop, v, pre = P.encode_lead()
+    for _ in range(30):
+        ad = rng.randrange(0, fx.M18 + 1)
+        gd = rng.randrange(0, (1 << 17) - ad + 1) if ad else fx.M18
+        dv, dr = rng.randrange(-(1 << 31), 1 << 31), rng.randrange(-(1 << 31), 1 << 31)
+        q1, q2 = fx.rshr(ad * dv, 17), fx.rshr(gd * dr, 17)
+        want = q1 + fx.mul_sat(gd, dr, 17, 32)
+        s = z3.Solver()
+        vals = dict(ad=ad, gd=gd, dv=dv, dv_ref=dr, q1=q1, q2=q2)
+        s.add(*[v[k] == val for k, val in vals.items()], P._rshr_int(v["q1"], v["ad"] * v["dv"], 17),
+              P._rshr_int(v["q2"], v["gd"] * v["dv_ref"], 17))
+        assert s.check() == z3.sat and s.model().eval(pre).as_long() == want
+        s2 = z3.Solver()  # and no other rounding is accepted
+        s2.add(*[v[k] == val for k, val in vals.items() if k != "q1"], v["q1"] != q1,
+               P._rshr_int(v["q1"], v["ad"] * v["dv"], 17))
+        assert s2.check() == z3.unsat
+        assert abs(want) <= max(abs(dv), abs(dr)) + 1
+

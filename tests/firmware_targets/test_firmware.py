@@ -139,5 +139,14 @@ def test_properties_proved_are_reported(metrics):
     _, m = metrics
     assert set(m["properties_proved"]) == {"paper_c_motor_cmd_bounded", "paper_c_over_iff_energy",
                                            "coil_duty_within_clamp", "mract_i_cmd_within_limits",
-                                           "paper_a_i_cmd_within_limits"}
+                                           "paper_a_i_cmd_within_limits", "mract_lead_dv_bounded"}
     assert m["properties_not_proved"] == []
+
+
+def test_dv_steps_stay_within_0_05_A_of_float(metrics):
+    """Issue 18 item 7 (the negative control, the old codes-per-second lead at 1.3-3.1 A, is in
+    tests/fx/test_fixed_point_mract.py)."""
+    _, m = metrics
+    d = m["dv_step_max_diff_A"]
+    assert set(d) == {"20->60", "20->120", "120->20"} and all(0 <= v <= 0.05 for v in d.values()), d
+

@@ -82,7 +82,7 @@ def mract_from_controller(ctrl, adc: Adc) -> MractParams:
     # Q0.17 beside a (so a + g = 1 exactly and |dv| follows |v_ref - v_prev|, proofs
     # `mract_lead_dv_bounded`), the eddy lag is in ticks and the branch threshold in codes per tick
     ad = min(round_half_away(a * (1 << 17)), M18)
-    gd, gd_f = ((1 << 17) - ad, 17) if ad > 0 else (1 << 16, 16)
+    gd, gd_f = min((1 << 17) - ad, M18), 17
     tau_e, tau_e_f = q(ctrl.tau_e / dt, "tau_e/dt")
     f = ctrl.f
     inv, inv_f = q(1.0 / (1.0 - f), "1/(1-f)")

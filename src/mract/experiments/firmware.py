@@ -21,7 +21,10 @@
    `closed_loop_diff_vs_float` the largest closed-loop differences from the float hall-pid run (same
    plant, reference and noise): measured torque (N m) and current command (A).
 7. `properties_proved`: the z3 bit-vector proofs of `mract.fx.proofs` (output bounds of the chains
-   for every input, state and valid block) that hold.
+   for every input, state and valid block) that hold. `dv_step_max_diff_A`: the mract chain (C host
+   build) closing mra-150's loop on 20 -> 60, 20 -> 120 and 120 -> 20 N m steps, the largest
+   |i_fixed - i_float| (i_ff and i_cmd, A) over every tick against the float controller fed the same
+   Hall codes (`control.c_fixed.dv_step_max_diff`; target <= 0.05 A, `dv_step_target_A`).
 6. Fault injection (`experiments/firmware_faults.py`): over-current, Hall out of range and stuck, an
    encoder jump, lost SAMPLE frames, a driver fault and a HardFault in QEMU, a hung ADC on the host's
    register-layer test: `fault_reactions` (per fault: `safe_state`, `ticks_to_safe_state`, the fault
@@ -57,6 +60,7 @@ FUZZ = ROOT / "firmware" / "fuzz"
 VECTORS = ROOT / "vectors"
 FLASH_TARGET, RAM_TARGET = 32 * 1024, 8 * 1024
 INSN_TARGETS = {"paper-a": 500, "mract": 1500}
+DV_STEP_TARGET_A = 0.05  # issue 18 item 7: |i_fixed - i_float| on every tick of the three steps
 CHAIN_NAMES = ("paper-a", "mract", "paper-c")
 SKIP_S = 0.5
 MRACT_REFERENCE = "sine:amp=1,offset=4,freq=2"  # within dasa-hall's identified range
@@ -330,6 +334,10 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
     from mract.fx.proofs import prove_all
 
     proofs = prove_all()  # z3 over the spec's integer semantics (docs/fixed-point.md "Proved properties")
+    from mract.control.c_fixed import dv_step_max_diff
+
+    mra = config.load("mra-150")  # issue 18 item 7: the lead on paper B's bench, C host build in the loop
+    dv_steps = dv_step_max_diff(mra, identify_bench(mra, arx_current=(0.4, 0.3)))
 
     chains = {c: vec[c] for c in CHAIN_NAMES if c in vec}
     metrics = {
@@ -360,6 +368,7 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
         "fil_chains": fil_chains,
         **faults,
         "properties_proved": [k for k, r in proofs.items() if r["proved"]],
+        "dv_step_max_diff_A": dv_steps, "dv_step_target_A": DV_STEP_TARGET_A,
         "properties_not_proved": [k for k, r in proofs.items() if not r["proved"]],
         "duration_s": duration_s, "skip_s": SKIP_S,
     }

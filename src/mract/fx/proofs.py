@@ -16,6 +16,9 @@ property is proved when its negation is unsatisfiable; otherwise z3's model is a
   coil_duty_within_clamp      the coil loop's duty in [-2^14, 2^14] (Q1.14 +-1), any state and input
   mract_i_cmd_within_limits   the mract chain's PID output in [-i_max, i_max] (its i_min = -i_max)
   paper_a_i_cmd_within_limits paper A's PID output in [i_min, i_max]
+  mract_lead_dv_bounded       the mract chain's lead dv (codes per tick): |dv'| <= max(|dv|, |v_ref - v_prev|) + 1
+                              before its sat32, for blocks whose lead is a first-order filter (ad + gd <= 2^17,
+                              gd_f = 17); over unbounded integers (exact here: nothing reaches 2^49)
 
 `encode_*` return (formula, the free variables) so that tests can check the encoding against the
 oracle on concrete values; `clamp` is the one clamp every encoding uses, replaceable by a mutant
@@ -160,12 +163,43 @@ def encode_over(clamp=clamp, lambda_top: int = S32_MAX - 1):
     return prop, v, (e_k, over)
 
 
+def _rshr_int(q, x, s: int):
+    """q = x 2^-s rounded half away from zero (s > 0), as linear constraints on integers q, x."""
+    k, h = 1 << s, 1 << (s - 1)
+    return z3.If(x >= 0, z3.And(k * q <= x + h, x + h < k * q + k), z3.And(k * q >= x - h, x - h > k * q - k))
+
+
+def encode_lead(first_order: bool = True):
+    """The mract chain's lead (spec section 4 step 3) with the gain in Q0.17 (gd_f = 17, what
+    `control.to_fixed` builds): the new dv before its sat32, rshr(ad dv, 17) + mul_sat(gd, dv_ref, 17, 32),
+    dv_ref = sat32(v_ref - v_prev), from any dv in s32. Property: |that| <= max(|dv|, |dv_ref|) + 1, so dv
+    in codes per tick follows the reference's steps (one LSB of rounding above them at most) instead of
+    saturating, for every valid block whose lead is a first-order filter, ad + gd <= 2^17 (a + g <= 1).
+    Over unbounded integers (z3's nonlinear integer arithmetic; the bit-vector form of this product
+    inequality does not finish in minutes): exact, since every intermediate is below 2^49 in magnitude
+    and the spec's 64-bit words never wrap. first_order=False drops the hypothesis (the old
+    codes-per-second gain (1 - a)/dt = 333 breaks it). Returns (property, variables, (q1, q2))."""
+    v = {n: z3.Int(n) for n in ("ad", "gd", "dv", "dv_ref", "q1", "q2")}
+    s32 = lambda x: z3.And(x >= -(1 << 31), x <= S32_MAX)
+    valid = [v["ad"] >= 0, v["ad"] <= M18, v["gd"] >= 0, v["gd"] <= M18, s32(v["dv"]), s32(v["dv_ref"]),
+             _rshr_int(v["q1"], v["ad"] * v["dv"], 17), _rshr_int(v["q2"], v["gd"] * v["dv_ref"], 17)]
+    if first_order:
+        valid.append(v["ad"] + v["gd"] <= 1 << 17)
+    q2 = z3.If(v["q2"] > S32_MAX, S32_MAX, z3.If(v["q2"] < -(1 << 31), -(1 << 31), v["q2"]))  # mul_sat's sat32
+    pre = v["q1"] + q2
+    absv = lambda x: z3.If(x < 0, -x, x)
+    top = z3.If(absv(v["dv"]) > absv(v["dv_ref"]), absv(v["dv"]), absv(v["dv_ref"]))
+    prop = z3.Implies(z3.And(*valid), absv(pre) <= top + 1)
+    return prop, v, pre
+
+
 PROPERTIES = {
     "paper_c_motor_cmd_bounded": lambda cl: encode_motor(cl)[0],
     "paper_c_over_iff_energy": lambda cl: encode_over(cl)[0],
     "coil_duty_within_clamp": lambda cl: encode_coil(cl)[0],
     "mract_i_cmd_within_limits": lambda cl: encode_pid("mract", cl)[0],
     "paper_a_i_cmd_within_limits": lambda cl: encode_pid("paper-a", cl)[0],
+    "mract_lead_dv_bounded": lambda cl: encode_lead()[0],
 }
 
 
