@@ -228,10 +228,10 @@ typedef struct {
     mract_fx_map h_up;      /* y Hall Q19.12 -> x current Q3.14, ascending branch */
     mract_fx_map h_down;    /* descending branch */
     int32_t hyst;           /* 0/1 */
-    int32_t dv_th;          /* >= 0, Q19.12 codes/s */
+    int32_t dv_th;          /* >= 0, Q19.12 codes per tick (dv's unit) */
     int32_t ad;             /* 0..2^17-1: tau_d/(tau_d + dt) */
-    int32_t gd, gd_f;       /* s18 >= 0: (1 - ad)/dt; 0..30 */
-    int32_t tau_e, tau_e_f; /* s18 >= 0: eddy lag, s; 0..30 */
+    int32_t gd, gd_f;       /* s18 >= 0: 1 - a (dv per tick; converted: 2^17 - ad, 17); 0..30 */
+    int32_t tau_e, tau_e_f; /* s18 >= 0: eddy lag in ticks, tau_e/dt; 0..30 */
     int32_t creep;          /* 0/1 */
     int32_t f_c;            /* 0..2^17-1: slow fraction f, Q0.17 */
     int32_t inv_1mf, inv_1mf_f; /* s18 > 0: 1/(1 - f); 0..30 */

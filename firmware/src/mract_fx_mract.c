@@ -112,7 +112,7 @@ int mract_fx_mract_step(mract_fx_mract *s, int32_t hall_code, int32_t t_ref, mra
         s->v_exp = s->v_exp_f = v_ref;
         s->v_meas_f = v_hall;
     }
-    /* 3: lead */
+    /* 3: lead, dv in Q19.12 codes per tick (gain 1 - a, tau_e in ticks): it follows v_ref - v_prev, one LSB of rounding above it at most */
     s->dv = fx_sat32(fx_rshr((int64_t)p->ad * s->dv, 17) + fx_mul_sat(p->gd, fx_sat32((int64_t)v_ref - s->v_prev), p->gd_f, 32));
     s->v_prev = v_ref;
     v_s = fx_sat32(v_ref + fx_mul_sat(p->tau_e, s->dv, p->tau_e_f, 32));

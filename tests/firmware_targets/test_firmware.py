@@ -76,6 +76,7 @@ def test_mract_and_paper_c_chains_in_the_loop_sil_and_qemu(metrics):
         assert abs(f["qemu_over_float_rmse"] - 1.0) <= 0.05 and f["qemu_over_float_rmse"] == f["sil_over_float_rmse"]
         assert m["instructions_per_step"][chain] >= f["instructions_per_step"] > 100
     assert m["instructions_per_step"]["mract"] <= 1500
+    assert m["instructions_per_step"]["paper-a"] <= 500  # issue 18 item 7 (every row: 453, docs/fixed-point.md)
 
 
 def test_fuzz_ran_and_outputs_are_written(metrics):

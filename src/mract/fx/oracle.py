@@ -649,11 +649,11 @@ class MractParams:
     h_up: FxMap  # Hall(current), ascending branch: y Hall Q19.12, x current Q3.14
     h_down: FxMap  # descending branch
     hyst: int  # 0/1: switch branches by the sign of dV_ref/dt
-    dv_th: int  # >= 0, Hall Q19.12 codes/s: the branch-switch threshold
+    dv_th: int  # >= 0, Hall Q19.12 codes per tick (dv's unit): the branch-switch threshold
     ad: int  # 0..2^17-1: tau_d/(tau_d + dt) in Q0.17 (lead's derivative filter)
-    gd: int  # s18 >= 0: (1 - a)/dt, per s
+    gd: int  # s18 >= 0: 1 - a, dv in codes per tick (the conversion: 2^17 - ad, gd_f = 17)
     gd_f: int
-    tau_e: int  # s18 >= 0: the eddy lag, s
+    tau_e: int  # s18 >= 0: the eddy lag in ticks, tau_e/dt
     tau_e_f: int
     creep: int  # 0/1: the creep inverse is on
     f_c: int  # 0..2^17-1: the slow fraction f in Q0.17
@@ -755,7 +755,8 @@ class MractFx:
             self.v_prev = v_ref
             self.v_exp = self.v_exp_f = v_ref
             self.v_meas_f = v_hall
-        # 3: lead: dv = a dv + (1 - a)/dt (v_ref - v_prev); v_s = v_ref + tau_e dv  (dv in codes/s Q12)
+        # 3: lead: dv = a dv + (1 - a) (v_ref - v_prev); v_s = v_ref + (tau_e/dt) dv  (dv in codes per tick Q12,
+        # so it never outgrows the reference's step: issue 18; it was codes/s and clipped at 2^19 codes/s)
         self.dv = sat(rshr(p.ad * self.dv, 17) + mul_sat(p.gd, sat(v_ref - self.v_prev, W_STATE), p.gd_f, W_STATE),
                       W_STATE)
         self.v_prev = v_ref
