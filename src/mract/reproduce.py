@@ -46,16 +46,25 @@ def _rows(key: str, v) -> list[tuple[str, str]]:
 SLOWEST_FIRST = ("firmware", "fpga-tracking", "design-mra", "robustness")
 
 
-def _run_one(name: str, out: Path, kwargs: dict) -> tuple[dict, str | None, float]:
-    """One experiment: (metrics, traceback or None, seconds). A failure is kept, not raised: the
-    report shows which experiment broke and why."""
+def _cpu_s() -> float:
+    """User + system CPU seconds of this process and of its finished child processes (compilers,
+    simulators, QEMU)."""
+    import resource
+
+    return sum(u.ru_utime + u.ru_stime for u in (resource.getrusage(resource.RUSAGE_SELF),
+                                                  resource.getrusage(resource.RUSAGE_CHILDREN)))
+
+
+def _run_one(name: str, out: Path, kwargs: dict) -> tuple[dict, str | None, float, float]:
+    """One experiment: (metrics, traceback or None, wall seconds, CPU seconds). A failure is kept,
+    not raised: the report shows which experiment broke and why."""
     load_all()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), _cpu_s()
     try:
         metrics, trace = REGISTRY[name].run(None, out / name, **kwargs), None
     except Exception as exc:
         metrics, trace = {"error": f"{type(exc).__name__}: {exc}"}, traceback.format_exc()
-    return metrics, trace, time.perf_counter() - start
+    return metrics, trace, time.perf_counter() - start, _cpu_s() - cpu
 
 
 def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False, jobs: int = 1) -> dict:
@@ -75,13 +84,13 @@ def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False,
     kwargs = {name: {} if full else REGISTRY[name].quick_kwargs for name in chosen}
 
     def finished(k: int, name: str, result) -> None:
-        all_metrics[name], trace, timings[name] = result
+        all_metrics[name], trace, timings[name], cpu = result
         if trace is not None:
             failed.append(name)
             (out / name).mkdir(parents=True, exist_ok=True)
             (out / name / "error.txt").write_text(trace)
         console.print(f"[{k}/{len(chosen)}] {name}: {REGISTRY[name].summary}")
-        console.print(f"    {'failed' if trace else 'done'} in {timings[name]:.1f} s")
+        console.print(f"    {'failed' if trace else 'done'} in {timings[name]:.1f} s ({cpu:.1f} s CPU)")
 
     if jobs == 1:
         for k, name in enumerate(chosen, 1):
