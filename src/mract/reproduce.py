@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tempfile
 import time
 import traceback
 from pathlib import Path
@@ -55,6 +56,41 @@ def _cpu_s() -> float:
                                                   resource.getrusage(resource.RUSAGE_CHILDREN)))
 
 
+def _compile_once(lock_dir: str) -> None:
+    """Pool initializer: each numba function that caches to disk (`cache=True`) compiles in one
+    process at a time. On a fresh clone every worker would otherwise compile the same kernels side by
+    side (two workers: 160 s cold against 135 s one at a time); with the lock the second worker to
+    need a kernel waits for the first, then loads what it wrote from the cache (numba re-reads the
+    cache index on every lookup), and kernels of different functions still compile in parallel.
+    One lock file per function: a kernel's compile takes its callees' locks while holding its own,
+    and call graphs have no cycles, so two workers cannot wait on each other."""
+    import fcntl
+
+    from numba.core.caching import NullCache
+    from numba.core.dispatcher import Dispatcher
+
+    compile_ = Dispatcher.compile
+    held: set[str] = set()
+    Path(lock_dir).mkdir(parents=True, exist_ok=True)
+
+    def compile_locked(self, sig):
+        if isinstance(self._cache, NullCache):  # not cached to disk: nothing another process could reuse
+            return compile_(self, sig)
+        key = f"{self.py_func.__module__}.{self.py_func.__qualname__}".replace("<", "_").replace(">", "_")
+        if key in held:  # this process already holds it (a recursive compile)
+            return compile_(self, sig)
+        with open(Path(lock_dir) / key, "w") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            held.add(key)
+            try:
+                return compile_(self, sig)
+            finally:
+                held.discard(key)
+                fcntl.flock(fh, fcntl.LOCK_UN)
+
+    Dispatcher.compile = compile_locked
+
+
 def _run_one(name: str, out: Path, kwargs: dict) -> tuple[dict, str | None, float, float]:
     """One experiment: (metrics, traceback or None, wall seconds, CPU seconds). A failure is kept,
     not raised: the report shows which experiment broke and why."""
@@ -101,7 +137,9 @@ def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False,
 
         order = sorted(chosen, key=lambda n: SLOWEST_FIRST.index(n) if n in SLOWEST_FIRST else len(SLOWEST_FIRST))
         console.print(f"running {len(chosen)} experiments, {jobs} at a time")
-        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with tempfile.TemporaryDirectory(prefix="mract-numba-locks-") as locks, \
+                ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"),
+                                    initializer=_compile_once, initargs=(locks,)) as pool:
             futures = {pool.submit(_run_one, name, out, kwargs[name]): name for name in order}
             for k, fut in enumerate(as_completed(futures), 1):
                 finished(k, futures[fut], fut.result())
