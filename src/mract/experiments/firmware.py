@@ -5,6 +5,7 @@
    (the 2 KiB stack is reserved in bss). Targets: flash <= 32 KiB, RAM <= 8 KiB.
 2. Fuzzes the protocol receiver with libFuzzer (clang, ASan + UBSan) for `fuzz_s` seconds
    (`fuzz_execs`), and the whole application on the host for half as long (`fuzz_app_execs`).
+   `fuzz_s` = 0 (the quick mode) builds and runs no fuzzer: the three metrics are then None.
 3. `vectors_matched` / `vectors_total`, `max_abs_diff_vs_float` (paper A's torque estimate, fixed vs
    float, N m) and `estimate_bound_Nm` (its analytic bound) come from the C library's host build
    (`control.c_fixed.firmware_metrics`). Then the QEMU firmware (netduinoplus2, `-icount shift=0`)
@@ -272,7 +273,7 @@ def _float_diff(res, res_f) -> dict:
 # config_kind "none": the experiment is about the firmware, not an actuator; its closed-loop part runs
 # on `dasa-hall` (or the config given), and it is far from a 5 s smoke run (builds, fuzzing, QEMU)
 @register("firmware", default_config="dasa-hall", paper="A", config_kind="none",
-          quick_kwargs={"fuzz_s": 1.0, "max_vector_steps": 100, "duration_s": 1.0,
+          quick_kwargs={"fuzz_s": 0.0, "max_vector_steps": 100, "duration_s": 1.0,
                         "references": {k: REFERENCES[k] for k in ("square", "sine-1hz")}},
           summary="STM32F407 firmware: size, fuzzed protocol, golden vectors and closed loop in QEMU",
           reference={"flash_bytes": "target <= 32 KiB", "ram_bytes": "target <= 8 KiB"})
@@ -290,7 +291,8 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = 1.5, fuzz_
     build = (out / "build").resolve()
     elves = build_targets(build)
     size = {name: elf_size(path) for name, path in elves.items()}
-    fz = fuzz(build, fuzz_s, build / "fuzz-corpus")
+    fz = fuzz(build, fuzz_s, build / "fuzz-corpus") if fuzz_s > 0 else {"execs": None, "app_execs": None,
+                                                                         "seconds": None}
     models = identify_bench(act)
     refs = references or REFERENCES
     lib = firmware_metrics()  # the C host build on every vector file; paper-a's estimate vs float
