@@ -115,8 +115,9 @@ def reproduce(out: Path = typer.Option(Path("reports"), "--out", help="output di
               only: Optional[str] = typer.Option(None, "--only", help="comma-separated experiment names"),
               full: bool = typer.Option(False, "--full", help="run every experiment's complete set (default: the "
                                         "quick mode, a shorter run of each that keeps its headline figure)"),
-              jobs: int = typer.Option(1, "--jobs", help="experiments run side by side, each in its own process "
-                                       "(1: one after the other; more pays once the numba and build caches are warm)")):
+              jobs: Optional[int] = typer.Option(None, "--jobs", help="experiments run side by side, each in its own "
+                                                 "process (default: one per core, at most 4; 1: one after the "
+                                                 "other in this process)")):
     """Run every registered experiment and write report.html, report.md and metrics.json keyed by experiment."""
     from mract.reproduce import reproduce_all
 

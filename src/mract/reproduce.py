@@ -103,10 +103,23 @@ def _run_one(name: str, out: Path, kwargs: dict) -> tuple[dict, str | None, floa
     return metrics, trace, time.perf_counter() - start, _cpu_s() - cpu
 
 
-def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False, jobs: int = 1) -> dict:
+MAX_DEFAULT_JOBS = 4  # each worker holds its own numpy/numba/matplotlib and an experiment's arrays (<= 1 GiB)
+
+
+def default_jobs() -> int:
+    """One worker per core this process may use, at most MAX_DEFAULT_JOBS."""
+    import os
+
+    return max(1, min(MAX_DEFAULT_JOBS, len(os.sched_getaffinity(0))))
+
+
+def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False, jobs: int | None = 1) -> dict:
     """Run the experiments (all, or `names`), `jobs` at a time in their own processes (1: one after the
-    other in this process), then write metrics.json, report.md and report.html into out."""
+    other in this process; None: `default_jobs()`), then write metrics.json, report.md and report.html
+    into out."""
     load_all()
+    if jobs is None:
+        jobs = min(default_jobs(), len(REGISTRY if names is None else names))
     chosen = sorted(REGISTRY) if names is None else names
     for name in chosen:
         if name not in REGISTRY:

@@ -7,9 +7,10 @@ its fixed-point chain in C (`c-fixed`, software in the loop) and the same chain 
 (`hdl/tb/core_loop/`, see `docs/fpga.md`), in two builds: the synthesized
 `ctrl_unit` with FIXED_FORMATS = 1 (the board's controller, its block written word by word:
 `rtl`, `fixed1`) and `fx_core` with the formats as inputs (FIXED = 0: `rtl_fixed0`, `fixed0`).
-`rtl_over_float_rmse` is keyed by build, then by reference. All three start from the same identified bench models
-(`sysid.bench.identify_bench`: sensor records only) and are scored as `hall-tracking` scores them
-(`control.torque.tracking_metrics`: RMSE against the torque sensor after `skip_s`). The RTL's
+`rtl_over_float_rmse` is keyed by build, then by reference; `builds` picks the builds that run (the
+quick mode: `fixed1` only; the other is then null, and `rtl_builds_skipped` says so). All three start
+from the same identified bench models (`sysid.bench.identify_bench`: sensor records only) and are
+scored as `hall-tracking` scores them (`control.torque.tracking_metrics`: RMSE against the torque sensor after `skip_s`). The RTL's
 outputs are also compared with the Python integer oracle on every tick (`rtl_oracle_mismatches`).
 """
 
@@ -41,13 +42,13 @@ RTL_LABEL = {"fixed1": "rtl", "fixed0": "rtl-fixed0"}
 
 @register("fpga-tracking", default_config="dasa-hall", paper="A",
           quick_kwargs={"duration_s": 1.0, "references": {"sine-1hz": REFERENCES["sine-1hz"]},
-                        "with_c": False},
+                        "with_c": False, "builds": ("fixed1",)},
           summary="Fig. 7 references with the Verilog core (cocotb + Icarus) in the loop, beside float and C",
           reference={"rtl_over_float_rmse": "FPGA controller as accurate as the float one (target within 5 %)"},
           config_kind="actuator",
           smoke_kwargs={"duration_s": 0.6, "references": {"sine-1hz": REFERENCES["sine-1hz"]}, "with_c": False})
 def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S, references: dict | None = None,
-        with_c: bool = True) -> dict:
+        with_c: bool = True, builds: tuple = tuple(BUILDS)) -> dict:
     from mract.fpga import sim
 
     if not duration_s > SKIP_S:
@@ -56,6 +57,9 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
     act = config.load(config_name)
     models = identify_bench(act)
     refs = dict(references or REFERENCES)
+    for b in builds:
+        if b not in BUILDS:
+            raise InputError("builds", b, "a subset of " + ", ".join(BUILDS))
     floats = {c: {} for c in (("hall-pid", "c-fixed") if with_c else ("hall-pid",))}
     traces = {}
     for key, text in refs.items():
@@ -68,6 +72,9 @@ def run(config_ref: str | Path | None, out: Path, duration_s: float = DURATION_S
     (out / "bench_models.pkl").write_bytes(pickle.dumps(models))
     rtl = {}
     for build, (top, params) in BUILDS.items():
+        if build not in builds:  # the quick mode runs the board's build only
+            rtl[build] = {"skipped": f"not run (builds = {', '.join(builds)})"}
+            continue
         job = {"config": config_name, "models": str(out / "bench_models.pkl"), "references": refs,
                "duration_s": duration_s, "skip_s": SKIP_S, "out": str(out), "tag": f"_{build}"}
         (out / "rtl_job.json").write_text(json.dumps(job, indent=2))
