@@ -42,9 +42,13 @@ def _rows(key: str, v) -> list[tuple[str, str]]:
     return [(key, _fmt(v))]
 
 
-# measured quick-mode minutes of the slowest experiments (make demo, 18 Dec 2026): started first when
-# experiments run side by side, so the longest does not start last
-SLOWEST_FIRST = ("firmware", "fpga-tracking", "design-mra", "robustness")
+# the slowest experiments on a fresh clone, slowest first: started first when experiments run side by
+# side, so the longest does not start last. Quick-mode CPU seconds measured from a fresh clone (cold
+# numba caches, 18 Dec 2026, shared 2-core machine at load ~10, so about twice the idle figures):
+# firmware 61, fpga-tracking 55, cobot-collision 32, design-mra 20, velocity-bound 17 (all but 1 s of it
+# compiling the batch kernels), robustness 18; each of the rest 9 or less. Whoever first needs a kernel
+# compiles it (cobot-collision the arm's, velocity-bound the batch loop's), so these also start early.
+SLOWEST_FIRST = ("firmware", "fpga-tracking", "cobot-collision", "design-mra", "velocity-bound", "robustness")
 
 
 def _cpu_s() -> float:
