@@ -20,6 +20,7 @@ def run(*args, cwd=None):
     (["simulate", "antagonistic-joint", "--duration", "1", "--motor-rpm", "9000"], "motor_rpm"),
     (["experiment", "no-such-experiment"], "experiment"),
     (["reproduce", "--only", "nope", "--out", "x"], "--only"),
+    (["reproduce", "--only", "torque-velocity", "--jobs", "0", "--out", "x"], "--jobs"),
     (["experiment", "torque-velocity", "--config", "mra-150-spec"], "design spec"),
     # a directory where a config file belongs (cwd is a fresh tmp dir)
     (["simulate", ".", "--duration", "1"], "not a directory"),
@@ -76,6 +77,20 @@ def test_reproduce_one_experiment_writes_report(tmp_path):
     assert "torque-velocity" in report and "torque_velocity.png" in report
     metrics = json.loads((tmp_path / "rep" / "metrics.json").read_text())
     assert abs(metrics["torque-velocity"]["switch_velocity_deg_s"] - 6.0) < 0.3
+
+
+def test_reproduce_two_at_a_time_gives_the_same_metrics(tmp_path):
+    """--jobs 2: each experiment in its own worker process (spawned, with the compile lock), the
+    metrics the same as one after the other in this process."""
+    from mract.reproduce import reproduce_all
+
+    names = "torque-velocity,model-validation"
+    r = run("reproduce", "--only", names, "--jobs", "2", "--out", str(tmp_path / "rep"))
+    assert r.returncode == 0, r.stderr
+    assert "2 at a time" in r.stdout
+    side_by_side = json.loads((tmp_path / "rep" / "metrics.json").read_text())
+    reproduce_all(tmp_path / "one", names.split(","), jobs=1)
+    assert side_by_side == json.loads((tmp_path / "one" / "metrics.json").read_text())
 
 
 def test_typo_tables_and_directories_are_input_errors(tmp_path):

@@ -45,8 +45,8 @@ def _rows(key: str, v) -> list[tuple[str, str]]:
 # the slowest experiments on a fresh clone, slowest first: started first when experiments run side by
 # side, so the longest does not start last. Quick-mode CPU seconds measured from a fresh clone (cold
 # numba caches, 18 Dec 2026, shared 2-core machine at load ~10, so about twice the idle figures):
-# firmware 61, fpga-tracking 55, cobot-collision 32, design-mra 20, velocity-bound 17 (all but 1 s of it
-# compiling the batch kernels), robustness 18; each of the rest 9 or less. Whoever first needs a kernel
+# firmware 67, fpga-tracking 36, cobot-collision 33, velocity-bound 21 (all but 1 s of it compiling the
+# batch kernels), design-mra 20, robustness 20; each of the rest 9 or less. Whoever first needs a kernel
 # compiles it (cobot-collision the arm's, velocity-bound the batch loop's), so these also start early.
 SLOWEST_FIRST = ("firmware", "fpga-tracking", "cobot-collision", "design-mra", "velocity-bound", "robustness")
 
@@ -121,6 +121,7 @@ def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False,
     """Run the experiments (all, or `names`), `jobs` at a time in their own processes (1: one after the
     other in this process; None: `default_jobs()`), then write metrics.json, report.md and report.html
     into out."""
+    wall0, cpu0 = time.perf_counter(), _cpu_s()
     load_all()
     if jobs is None:
         jobs = min(default_jobs(), len(REGISTRY if names is None else names))
@@ -169,6 +170,9 @@ def reproduce_all(out: Path, names: list[str] | None = None, full: bool = False,
                              all_metrics[name], name, dict(REGISTRY[name].reference)) for name in chosen]
     html.write(out, sections, all_metrics, FULL_NOTE if full else QUICK_NOTE)
     console.print(f"wrote {out / 'report.html'}, {out / 'report.md'} and {out / 'metrics.json'}")
+    # the demo's figure (issue 22: <= 90 s on 2 cores); CPU counts the workers, compilers and simulators
+    console.print(f"{len(chosen)} experiments, {jobs} at a time: {time.perf_counter() - wall0:.1f} s wall, "
+                  f"{_cpu_s() - cpu0:.1f} s CPU (user + sys, all processes)")
     if failed:
         raise SystemExit(f"experiments failed: {', '.join(failed)} (see {out}/<name>/error.txt)")
     return all_metrics
