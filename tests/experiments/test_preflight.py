@@ -53,3 +53,79 @@ def test_robustness_prints_its_estimate(capsys):
     est = registry.get("robustness").estimate({"plants": 100_000, "seed": 7, "designed_config": None,
                                                "scheduler": None})
     assert preflight("robustness", est) and "--plants = 100000" in capsys.readouterr().out
+
+
+def _kwargs(exp, quick: bool) -> dict:
+    import inspect
+
+    defaults = {k: p.default for k, p in inspect.signature(exp.run.__wrapped__).parameters.items()
+                if p.default is not inspect.Parameter.empty}
+    return {**defaults, **(exp.quick_kwargs if quick else {})}
+
+
+def test_every_experiment_estimates_its_memory_and_time():
+    """Every registered experiment has an estimate (its own cost model or a measured cost), for its full
+    and its quick run; a probe experiment without one is what this test catches."""
+    import math
+
+    reg = registry.load_all()
+    assert len(reg) >= 18
+    for name, exp in reg.items():
+        for quick in (False, True):
+            est = registry.estimate_of(exp, _kwargs(exp, quick))
+            assert isinstance(est, Estimate), name
+            assert math.isfinite(est.n_bytes) and est.n_bytes > 0 and math.isfinite(est.work_s) and est.work_s > 0, name
+    for name, cost in registry.MEASURED_COSTS.items():  # measured costs belong to fixed-size experiments
+        assert name in reg and reg[name].estimate is None and cost.measured_on and cost.quick_s <= cost.full_s, name
+    probe = registry.Experiment("probe-no-estimate", lambda c, o: {}, "none", "-", "probe")
+    assert registry.estimate_of(probe, {}) is None
+
+
+def test_every_experiment_refuses_a_run_past_the_memory(monkeypatch, tmp_path, capsys):
+    """With (pretend) 1 MiB of memory left, every experiment on the command line stops before it starts:
+    one line on stderr naming the field, exit 2, nothing written."""
+    import sys
+
+    from mract import cli, errors
+
+    monkeypatch.setattr(errors, "available_memory_bytes", lambda: 2**20)
+    monkeypatch.setattr(errors, "ALWAYS_FITS_BYTES", 0)
+    for name in sorted(registry.load_all()):
+        out = tmp_path / name
+        monkeypatch.setattr(sys, "argv", ["mract", "experiment", name, "--out", str(out)])
+        start = time.perf_counter()
+        with pytest.raises(SystemExit) as exc:
+            cli.main()
+        err = capsys.readouterr().err
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert exc.value.code == 2 and len(lines) == 1 and "fit in memory" in lines[0], (name, err)
+        assert not out.exists() and time.perf_counter() - start < 2.0, name
+
+
+def test_a_long_run_without_its_own_bar_gets_one_over_the_estimate(monkeypatch, tmp_path, capsys):
+    """Past a minute: the estimate line, then a progress bar (the time-based one, which gives way to the
+    experiment's own `console.progress` bar)."""
+    from mract.report import console as con
+
+    shown = []
+    real = con.timed_progress
+
+    def spy(desc, est_s):
+        shown.append((desc, est_s))
+        return real(desc, est_s)
+
+    monkeypatch.setattr(con, "timed_progress", spy)
+    monkeypatch.setitem(registry.MEASURED_COSTS, "probe-long", registry.MeasuredCost(90.0, 90.0, 1e6, "probe"))
+
+    @registry.register("probe-long", default_config="none", paper="-", summary="probe", config_kind="none")
+    def probe(config, out):
+        with con.progress("own") as bar:
+            bar(1, 1)
+        return {"ok": 1}
+
+    try:
+        assert registry.REGISTRY["probe-long"].run(None, tmp_path) == {"ok": 1}
+    finally:
+        registry.REGISTRY.pop("probe-long")
+    assert "probe-long: estimated 1.5 min on one core" in capsys.readouterr().out
+    assert shown == [("probe-long", 90.0)] and con._TIMED == []

@@ -4,6 +4,14 @@ An experiment is a function ``run(config, out) -> metrics`` that loads its confi
 reference name; `None` means its default), writes its data file(s), PNG figures and
 ``metrics.json`` into `out`, and returns the metrics dict. `paper` and `reference` feed the
 report's table of our numbers beside the papers'.
+
+Big runs (issue 21): every experiment estimates its memory and single-core time before it starts
+(`Experiment.estimate(kwargs) -> Estimate`). Size-driven experiments (runs, plants, durations,
+frequencies) declare a cost model from their sizes in their own module; fixed-size experiments get
+their measured cost from `MEASURED_COSTS` below. `preflight` refuses a run past the memory (one-line
+error, exit 2 on the command line) and prints an estimate line for one past a minute, after which a
+progress bar runs: the experiment's own (`report.console.progress`) or, for those without one, a
+bar over the estimated time.
 """
 
 from __future__ import annotations
@@ -82,6 +90,48 @@ def preflight(name: str, est: Estimate | None) -> bool:
     return True
 
 
+@dataclass(frozen=True)
+class MeasuredCost:
+    """A fixed-size experiment's measured cost: user + system CPU seconds (compiler and simulator
+    child processes included, /usr/bin/time) of its quick and its full run, and its peak resident
+    memory, with the machine and conditions of the measurement."""
+
+    quick_s: float
+    full_s: float
+    peak_bytes: float
+    measured_on: str = ""
+
+    def __call__(self, kw: dict, quick: dict | None = None) -> Estimate:
+        is_quick = bool(quick) and all(kw.get(k) == v for k, v in quick.items())
+        return Estimate("experiment", "fixed size", self.peak_bytes, self.quick_s if is_quick else self.full_s)
+
+
+_MIB = 2.0**20
+_MACHINE = "the 2-core development VM, 18 Dec 2026, load 4-7 (numba caches warm)"
+# fixed-size experiments: their measured cost (MeasuredCost); size-driven ones declare `estimate`
+MEASURED_COSTS: dict[str, MeasuredCost] = {
+    "cobot-collision": MeasuredCost(11.0, 11.0, 400 * _MIB, _MACHINE),
+    "cobot-locked": MeasuredCost(9.0, 12.0, 400 * _MIB, _MACHINE),
+    "cobot-tracking": MeasuredCost(12.0, 20.0, 400 * _MIB, _MACHINE),
+    "design-mra": MeasuredCost(30.0, 120.0, 600 * _MIB, _MACHINE),
+    "firmware": MeasuredCost(45.0, 180.0, 600 * _MIB, _MACHINE),
+    "fpga": MeasuredCost(30.0, 30.0, 500 * _MIB, _MACHINE),
+    "fpga-tracking": MeasuredCost(27.0, 90.0, 500 * _MIB, _MACHINE),
+    "model-validation": MeasuredCost(10.0, 15.0, 400 * _MIB, _MACHINE),
+    "real-data-id": MeasuredCost(8.0, 20.0, 400 * _MIB, _MACHINE),
+    "sine-tracking": MeasuredCost(10.0, 15.0, 400 * _MIB, _MACHINE),
+    "torque-velocity": MeasuredCost(8.0, 8.0, 400 * _MIB, _MACHINE),
+}
+
+
+def estimate_of(exp: "Experiment", kw: dict) -> Estimate | None:
+    """The experiment's estimate for these keyword arguments (its own model, else its measured cost)."""
+    if exp.estimate is not None:
+        return exp.estimate(kw)
+    cost = MEASURED_COSTS.get(exp.name)
+    return cost(kw, exp.quick_kwargs) if cost is not None else None
+
+
 REGISTRY: dict[str, Experiment] = {}
 
 
@@ -102,13 +152,19 @@ def register(name: str, *, default_config: str, paper: str, summary: str, refere
                     if p.default is not inspect.Parameter.empty}
 
         def run(config, out, **kw):
-            if estimate is not None:
-                preflight(name, estimate({**defaults, **kw}))
+            est = estimate_of(REGISTRY[name], {**defaults, **kw}) if name in REGISTRY else None
+            long_run = preflight(name, est)
             # absolute, because some experiments hand it to a simulator running in another directory
             # (cocotb's build folder, QEMU)
             out = Path(out).resolve()
             out.mkdir(parents=True, exist_ok=True)
-            return fn(config, out, **kw)
+            if not long_run:
+                return fn(config, out, **kw)
+            from mract.report.console import timed_progress
+
+            # a bar over the estimated time, until the experiment shows its own (console.progress)
+            with timed_progress(name, est.work_s):
+                return fn(config, out, **kw)
 
         run.__doc__ = fn.__doc__
         run.__wrapped__ = fn
