@@ -103,16 +103,18 @@ class Sensors:
     hall_noise_V: float = _spec(0.0, lo=0.0)
     hall_adc_bits: int = _spec(12, lo=4, hi=24)
     hall_adc_range_V: float = _spec(5.0, lo=0.0, lo_open=True)
-    # first-order low-pass of the Hall sensor's analog output; 0 means ideal (reads the field as it is)
-    hall_bandwidth_Hz: float = _spec(0.0, lo=0.0, hi=1e6)
+    # first-order low-pass of the Hall sensor's analog output; 0 means ideal (reads the field as it is).
+    # Default: datasheet-style (chosen, not one part's figure: linear Hall ICs of the TLE4990 class give an
+    # analog bandwidth of a few kHz)
+    hall_bandwidth_Hz: float = _spec(2000.0, lo=0.0, hi=1e6)
     torque_noise_Nm: float = _spec(0.0, lo=0.0)
     torque_bandwidth_Hz: float = _spec(0.0, lo=0.0)
     encoder_bits: int = _spec(17, lo=8, hi=32)
     # the rig's current monitor (physics.sensors.current_monitor), applied where a bench records;
-    # defaults ideal; physics.sensors.CURRENT_MONITOR_DATASHEET has datasheet-style values
-    current_noise_A: float = _spec(0.0, lo=0.0)
-    current_offset_A: float = _spec(0.0)
-    current_adc_bits: int = _spec(0, lo=0, hi=24)  # 0: no ADC (the reading is not quantized)
+    # defaults: the datasheet-style values of physics.sensors.CURRENT_MONITOR_DATASHEET (0, 0, 0: ideal)
+    current_noise_A: float = _spec(0.003, lo=0.0)
+    current_offset_A: float = _spec(0.005)
+    current_adc_bits: int = _spec(12, lo=0, hi=24)  # 0: no ADC (the reading is not quantized)
     current_adc_range_A: float = _spec(5.0, lo=0.0, lo_open=True)  # bipolar: -range .. +range
 
 

@@ -1,5 +1,6 @@
 """Identification from sensor logs only, the tuning rule's margins, `mract tune` and the torque floor."""
 
+import json
 import math
 import subprocess
 import sys
@@ -182,6 +183,15 @@ def test_tune_from_a_recorded_log_round_trip(tmp_path):
     assert res.exit_code == 0, res.output
     frame = pd.read_csv(log)
     assert "qd_true_rad_s" not in frame.columns and frame["segment"].max() >= 5
+    # with the config's datasheet-style sensors: standard errors from the fits' Jacobians, and the flag
+    # on what the log cannot pin down (a 2 kHz Hall sensor's 80 us lag, sampled at 1 kHz: on its bound)
+    doc = tomllib.loads((tmp_path / "a" / "controller.toml").read_text())
+    rel = doc["relative_standard_errors"]
+    assert {"coil_resistance_ohm", "coil_tau_s", "current_lag_s", "eddy_lag_s", "creep_tau_s"} <= set(rel)
+    assert 0 < rel["coil_resistance_ohm"] < 0.05 and 0 < rel["eddy_lag_s"] < 0.05
+    assert "hall_sensor_lag_s" in doc["not_identifiable"] and "eddy_lag_s" not in doc["not_identifiable"]
+    shown = json.loads([ln for ln in res.stdout.splitlines() if ln.startswith("{")][-1])
+    assert shown["not_identifiable"] == doc["not_identifiable"]
     res = runner.invoke(app, ["tune", "mra-150", "--out", str(tmp_path / "b"), "--log", str(log)])
     assert res.exit_code == 0, res.output
     a = (tmp_path / "a" / "controller.toml").read_text().splitlines()

@@ -46,11 +46,15 @@ def test_hall_reading_is_the_field_through_its_bandwidth(dasa, bandwidth):
         assert np.max(np.abs(seen - np.concatenate([[0.0], b[m - 1::m][:-1]]))) > 50 * lsb
 
 
-def test_absent_hall_bandwidth_keeps_the_ideal_sensor(dasa):
-    assert dasa.sensors.hall_bandwidth_Hz == 0.0
+def test_absent_sensor_keys_take_the_datasheet_style_defaults(dasa):
+    """dasa-hall states no Hall bandwidth and no current monitor: it gets the defaults (issue 21), which
+    the plant runs (the ideal sensor, 0 Hz, reads differently: the negative control)."""
+    assert dasa.sensors.hall_bandwidth_Hz == 2000.0
+    assert {k: getattr(dasa.sensors, k) for k in sensors.CURRENT_MONITOR_DATASHEET} == sensors.CURRENT_MONITOR_DATASHEET
     a = simulate(dasa, 0.1, currents=(1.0, 0.0))
-    b = simulate(dasa.replace(**{"sensors.hall_bandwidth_Hz": 0.0}), 0.1, currents=(1.0, 0.0))
-    assert np.array_equal(a.meas, b.meas)
+    b = simulate(dasa.replace(**{"sensors.hall_bandwidth_Hz": 2000.0}), 0.1, currents=(1.0, 0.0))
+    ideal = simulate(dasa.replace(**{"sensors.hall_bandwidth_Hz": 0.0}), 0.1, currents=(1.0, 0.0))
+    assert np.array_equal(a.meas, b.meas) and not np.array_equal(a.meas[:, L.M_HALL0], ideal.meas[:, L.M_HALL0])
 
 
 @pytest.mark.parametrize("value,allowed", [(-5.0, ">= 0"), ("fast", "a number"), (2e6, "<= 1e+06"),

@@ -56,7 +56,10 @@ def test_round_trip_recovers_hidden_parameters(identified):
     assert max(report["nrmse_validation"].values()) < 0.02 and "fit_percent_validation" in report
     # standard errors from the Jacobian beside every field and torque parameter (issue 21)
     se, rel = report["standard_errors"], report["relative_standard_errors"]
-    assert {"gain_T_per_A", "eddy_time_constant_s", "bw_n", "yield_coefficient_m3", "drag_torque_Nm"} <= set(se)
+    assert {"resistance_ohm", "inductance_H", "gain_T_per_A", "eddy_time_constant_s", "bw_n", "yield_coefficient_m3",
+            "drag_torque_Nm"} <= set(se)
+    # the monitor's noise on the rail samples: R's error is within 3 of its standard errors
+    assert abs(p["resistance_ohm"] - 3.4) < 3 * se["resistance_ohm"] and 0 < rel["resistance_ohm"] < 0.05
     for k in ("gain_T_per_A", "eddy_time_constant_s", "yield_coefficient_m3"):
         assert 0 < rel[k] < 0.05 and k not in report["not_identifiable"], k
     # the fluid response time, a rig fact taken as stated, is also fitted: here it is the stated one
@@ -120,26 +123,31 @@ def test_bad_logs():
     assert "saturat" in exc.value.allowed
 
 
-def test_a_datasheet_current_monitor_is_seen_and_flagged():
-    """The current monitor with datasheet-style noise, offset and a 12-bit ADC (physics.sensors):
-    the readings carry them, R is no longer exact, and the Bouc-Wen beta, gamma the fit cannot pin
-    down any more are flagged not identifiable (issue 21), while the validation NRMSE stays small."""
+def test_a_datasheet_current_monitor_is_seen_and_flagged(monkeypatch):
+    """The config's default current monitor has datasheet-style noise, offset and a 12-bit ADC
+    (physics.sensors, issue 21): the readings carry them. Fed to the field stage as they are (the
+    mutant of `actuator_fit.field_current`), the noise is an input error that pushes the Bouc-Wen
+    beta onto its bound, flagged not identifiable; the round trip above, which drives the field stage
+    with the coil model's current corrected by the averaged measurement, recovers the parameters."""
     from mract.physics.sensors import CURRENT_MONITOR_DATASHEET as DS
+    from mract.sysid import actuator_fit
     from mract.sysid.actuator_fit import virtual_bench_log
     from mract.sysid.bench import VirtualBench
 
     base = config.load("mra-150")
-    real = base.replace(**{f"sensors.{k}": v for k, v in DS.items()})
-    rec = VirtualBench(real).run(0.5, 1.0, seed=3).channel("i0_meas_A")[200:]
+    assert {k: getattr(base.sensors, k) for k in DS} == DS  # the defaults
+    rec = VirtualBench(base).run(0.5, 1.0, seed=3).channel("i0_meas_A")[200:]
     lsb = 2 * DS["current_adc_range_A"] / (2 ** DS["current_adc_bits"] - 1)
     assert np.allclose((rec + DS["current_adc_range_A"]) / lsb, np.round((rec + DS["current_adc_range_A"]) / lsb))
     assert np.std(rec) == pytest.approx(DS["current_noise_A"], rel=0.3)
     assert np.mean(rec) == pytest.approx(1.0 + DS["current_offset_A"], abs=2e-3)
-    ideal = VirtualBench(base).run(0.5, 1.0, seed=3).channel("i0_meas_A")[200:]
-    assert np.ptp(ideal) < 1e-4 and len(np.unique(ideal)) > 50  # the default monitor is ideal: the settling coil
+    ideal = base.replace(**{"sensors.current_noise_A": 0.0, "sensors.current_offset_A": 0.0,
+                            "sensors.current_adc_bits": 0})
+    rec = VirtualBench(ideal).run(0.5, 1.0, seed=3).channel("i0_meas_A")[200:]
+    assert np.ptp(rec) < 1e-4 and len(np.unique(rec)) > 50  # the ideal monitor: the settling coil itself
 
-    fit = fit_actuator(virtual_bench_log(real.replace(**HIDDEN), seed=7), RigSpec.from_actuator(base)).to_dict()
+    monkeypatch.setattr(actuator_fit, "field_current", lambda i_meas, i_hat, dt, noise: i_meas)
+    fit = fit_actuator(virtual_bench_log(base.replace(**HIDDEN), seed=7), RigSpec.from_actuator(base)).to_dict()
     assert fit["params"]["resistance_ohm"] != pytest.approx(3.4, rel=1e-6)
-    assert {"bw_beta", "bw_gamma"} <= set(fit["not_identifiable"])
-    assert any(w.startswith("not identifiable: bw_beta") for w in fit["warnings"])
+    assert "bw_beta" in fit["not_identifiable"] and any(w.startswith("not identifiable: bw_beta") for w in fit["warnings"])
     assert max(fit["nrmse_validation"].values()) < 0.02

@@ -6,7 +6,10 @@ loop on the identified model, the config it was tuned on and the design target; 
 (the `MractGains`), `[sensor-pid]` (normalized gains and the margins they give on the torque loop),
 `[model-reference-ff]` (paper B's published gains) and `[identified]` (the bench model the gains came
 from: coil R and L/R, current-loop lag, eddy and Hall-sensor lags, creep, noise, torque floor and
-ceiling, the loop's gain at the operating point).
+ceiling, the loop's gain at the operating point); `not_identifiable` and the tables
+`[standard_errors]`, `[relative_standard_errors]`: the identified loop parameters' standard errors from
+their fits' Jacobians (`mract.sysid.bench.bench_uncertainty`), flagged not identifiable on a bound of
+their fit or with a relative standard error above 50 % (each flag also a warning on stderr).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ def tune_document(act, source: str, torque_Nm: float | None = None, bench=None) 
     tau = max(models.torque_lag_s, models.dt)
     kp, ki = SENSOR_PID_DEFAULTS["kp_n"] / k, SENSOR_PID_DEFAULTS["ki_n"] / (k * tau)
     pm_s, gm_s, wc_s = tuning.sensor_pid_margins(models, kp, ki, t_op)
+    unc = models.extra.get("uncertainty", {})
     return {
         "phase_margin_deg": g.phase_margin_deg, "gain_margin_db": g.gain_margin_db, "crossover_hz": g.crossover_hz,
         "tuned_on": source, "operating_torque_Nm": t_op,
@@ -62,10 +66,16 @@ def tune_document(act, source: str, torque_Nm: float | None = None, bench=None) 
             "torque_ceiling_Nm": models.torque_ceiling_Nm, "loop_gain_V_per_A": loop.gain_V_per_A,
             "pid_gain_scale_Nm_per_A": k, "supply_voltage_V": models.supply_voltage_V,
             "current_limit_A": models.current_limit_A, "control_rate_Hz": 1.0 / models.dt},
+        # the identified loop parameters' standard errors from their fits' Jacobians (sysid.bench.bench_uncertainty)
+        "not_identifiable": list(unc.get("not_identifiable", [])),
+        "standard_errors": dict(unc.get("standard_errors", {})),
+        "relative_standard_errors": {k: v for k, v in unc.get("relative_standard_errors", {}).items() if v is not None},
     }
 
 
 def _toml_value(v) -> str:
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, float)):
@@ -166,7 +176,13 @@ def tune_command(
     path.write_text(to_toml(doc))
     shown = {k: round(doc[k], 2) if math.isfinite(doc[k]) else str(doc[k])  # JSON has no infinity
              for k in ("phase_margin_deg", "gain_margin_db", "crossover_hz")}
-    typer.echo(json.dumps({"controller": str(path), **shown}))
+    typer.echo(json.dumps({"controller": str(path), **shown, "not_identifiable": doc["not_identifiable"]}))
+    import sys
+
+    for name in doc["not_identifiable"]:
+        rel = doc["relative_standard_errors"].get(name)
+        why = f"relative standard error {rel:.0%}" if rel is not None and rel > 0.5 else "on a bound of its fit"
+        print(f"warning: not identifiable: {name} ({why})", file=sys.stderr)
 
 
 def register(app) -> None:

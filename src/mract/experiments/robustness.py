@@ -70,7 +70,7 @@ def estimate(kw: dict):
     from mract.experiments.registry import Estimate
 
     n = kw["plants"]
-    return Estimate("--plants", n, PLANT_BYTES * n + BATCH_BYTES, (2 + n) * PLANT_IDENTIFIED_S + n * PLANT_RUNS_S)
+    return Estimate("--plants", n, PLANT_BYTES * n + BATCH_BYTES, (4 + n) * PLANT_IDENTIFIED_S + n * PLANT_RUNS_S)
 
 
 def perturbation_plan(n: int, seed: int) -> list[dict]:
@@ -270,7 +270,7 @@ def batch_plan(config_ref: str | Path | None, out: Path, plants: int = 200, seed
     variants = [perturbed_config(base, f) for f in plan]
     jobs = [(base, None, None), (designed, None, None)] + [(a, None, None, (nominal, nominal_gains)) for a in variants] \
         + [(a, nominal, nominal_gains) for a in variants]
-    work_s = (2 + plants) * PLANT_IDENTIFIED_S + plants * PLANT_RUNS_S
+    work_s = (4 + plants) * PLANT_IDENTIFIED_S + plants * PLANT_RUNS_S  # 2 more: the Hall-bandwidth check
 
     def finish(results: list, executor: str) -> dict:
         by_case = {"reference": results[:1], "designed": results[1:2], "perturbed": results[2:2 + plants],
@@ -305,6 +305,10 @@ def batch_plan(config_ref: str | Path | None, out: Path, plants: int = 200, seed
                         "torque_noise_Nm": base.sensors.torque_noise_Nm, "executor": executor,
                         "designed_coil": {"inductance_H": designed.coil.inductance_H,
                                           "resistance_ohm": designed.coil.resistance_ohm}})
+        # the tuned loop's sensitivity to the Hall sensor's bandwidth (+-50 %; control.sensitivity)
+        from mract.control.sensitivity import hall_bandwidth_sensitivity
+
+        metrics["hall_bandwidth_sensitivity"] = hall_bandwidth_sensitivity(base, nominal, nominal_gains)
         _save(by_case, plan, out / "robustness.csv")
         _plot(by_case, metrics, out / "robustness.png")
         return write_metrics(out, metrics)

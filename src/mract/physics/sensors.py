@@ -2,13 +2,13 @@
 
 Hall sensor (paper A, TLE4990): V = g B_h + V0 + n, clipped to the ADC range and quantized to its bits,
 where B_h is the field through the sensor's first-order bandwidth f_h: dB_h/dt = 2 pi f_h (B - B_h)
-(f_h = 0: ideal, B_h = B).
+(f_h = 0: ideal, B_h = B; the config's default f_h = 2 kHz, datasheet-style, chosen).
 Torque sensor / load cell: the transmitted torque through a first-order bandwidth, plus noise.
 Encoder: absolute, 2^bits counts per turn (paper C: 17 bits), rounding to the nearest count.
 Current monitor (the amplifier's current-sense output read by an ADC, the rig's only view of the coil
 current): I_m = Q(i + I_off + n), n ~ N(0, sigma_I), Q a bipolar ADC of `bits` over +-range
 (clipped, rounded to the nearest of 2^bits levels); bits = 0, sigma_I = I_off = 0: ideal (the
-plant's current as it is, the default). `CURRENT_MONITOR_DATASHEET` gives datasheet-style values
+plant's current as it is). `CURRENT_MONITOR_DATASHEET` gives datasheet-style values, the config's defaults
 (a Hall-effect current sensor of the ACS712/ACS723 class into a 12-bit ADC: a few mA of noise at
 its bandwidth and a few mA of zero-current offset after calibration; chosen, not one part's figures).
 """

@@ -15,7 +15,8 @@ The chain it fits is the plant's own (``mract.sim.kernels.field_chain_step``, eq
    interval) gives ``a, c``, hence ``R = V (1 - a) / c`` and ``L = -R dt / ln a``.
 2. **Field** (gain g, saturation B_sat, Bouc-Wen alpha, beta, gamma, n with A = 1, eddy time constant,
    creep fraction and time constant). The Hall voltage gives ``B = (V_hall - V_0) / gain`` with the
-   offset ``V_0`` read at rest before the first command. The model -- ``i_eff = i - (1 - alpha) z``,
+   offset ``V_0`` read at rest before the first command (and the current monitor's offset too, taken off
+   the measured current before every stage). The model -- ``i_eff = i - (1 - alpha) z``,
    ``B_s = B_sat tanh(g i_eff / B_sat)``, ``B = (1 - f) B_fast + f B_slow`` with first-order lags
    ``tau_e`` and ``tau_c`` -- is driven by the measured current (linear between samples, ``SUBSTEPS``
    sub-steps) and fitted to B by ``scipy.optimize.least_squares`` on dimensionless parameters
@@ -263,8 +264,9 @@ def _as_arrays(log: dict) -> tuple[dict, float]:
     return arr, dt
 
 
-def fit_coil(i_cmd, i, dt, rig: RigSpec) -> tuple[float, float, int]:
-    """R, L from the saturated samples (module doc, stage 1); also the number of samples used."""
+def fit_coil(i_cmd, i, dt, rig: RigSpec, with_cov: bool = False):
+    """R, L from the saturated samples (module doc, stage 1); also the number of samples used, and with
+    with_cov the covariance of (R, L) (the least squares' s^2 (Phi^T Phi)^-1 by the delta method)."""
     thr = 0.15 * float(np.max(np.abs(i_cmd)))
     err0 = i_cmd[:-1] - i[:-1]
     err1 = i_cmd[:-1] - i[1:]
@@ -278,7 +280,15 @@ def fit_coil(i_cmd, i, dt, rig: RigSpec) -> tuple[float, float, int]:
     if not (0 < a < 1 and c > 0):
         raise InputError("actuator.log", f"a={a:.4g}, c={c:.4g}", "a coil response of first order (0 < a < 1, c > 0)")
     r = rig.supply_voltage_V * (1.0 - a) / c
-    return float(r), float(-r * dt / math.log(a)), int(sat.sum())
+    out = float(r), float(-r * dt / math.log(a)), int(sat.sum())
+    if not with_cov:
+        return out
+    from mract.sysid import uncertainty
+
+    v = rig.supply_voltage_V
+    cov_ac = uncertainty.covariance(phi, i[1:][sat] - phi @ np.array([a, c]))
+    rl = lambda q: (v * (1 - q[0]) / q[1], -v * (1 - q[0]) / q[1] * dt / math.log(q[0]))  # noqa: E731
+    return (*out, uncertainty.delta_method(rl, np.array([a, c]), cov_ac))
 
 
 _FIELD_NAMES = ("gain_T_per_A", "saturation_T", "hysteresis_alpha", "bw_beta", "bw_gamma", "bw_n",
@@ -355,6 +365,24 @@ def _torque_regressors(b, slip, dt, rig: RigSpec):
     return np.column_stack(cols)
 
 
+FIELD_CURRENT_WINDOW_S = 0.1  # chosen on the round trip: 0.01 s left beta, gamma and n on their bounds
+
+
+def field_current(i_meas: np.ndarray, i_hat: np.ndarray, dt: float, noise_at_rest_A: float) -> np.ndarray:
+    """The current the field stage is driven by. A noisy monitor's readings would enter the Bouc-Wen
+    model as an input error: every noise step is a |dx| that moves its state z, which pushes beta,
+    gamma, n onto their bounds and biases the lags and creep around them. With noise at rest (std > 0)
+    the input is the coil model's current from the command (i_hat: identified R, L and the rig's
+    amplifier) plus the measured-minus-model difference through a centred moving average over
+    FIELD_CURRENT_WINDOW_S: the model's shape at the edges, the measurement's level in between. An
+    ideal monitor (no noise at rest) is used as it is."""
+    if not noise_at_rest_A > 0:
+        return i_meas
+    w = max(1, int(round(FIELD_CURRENT_WINDOW_S / dt)) | 1)  # odd: centred
+    d = np.pad(i_meas - i_hat, w // 2, mode="edge")
+    return i_hat + np.convolve(d, np.ones(w) / w, mode="valid")
+
+
 def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
     """Identify the clutch from a bench log (``LOG_COLUMNS``) and rig facts; validate on the last part."""
     if not 0.3 <= split <= 0.95:
@@ -370,11 +398,19 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
     if not rig.hall_gain_V_per_T > 0:
         raise InputError("rig.hall_gain_V_per_T", rig.hall_gain_V_per_T, "a Hall sensitivity > 0 V/T")
     offset = float(np.median(arr["hall_V"][: rest[0]]))
+    # the current monitor's zero-current offset, read at rest like the Hall offset (a mean: the median
+    # of ADC-quantized readings would keep up to half a step of it) and taken off the measured current
+    i_offset = float(np.mean(i[: rest[0]]))
+    i = i - i_offset
     b = (arr["hall_V"] - offset) / rig.hall_gain_V_per_T
     slip = rig.reducer_beta * arr["motor_rpm"] * RPM - np.gradient(arr["q_enc_rad"], dt)
 
-    r_ohm, l_h, n_sat = fit_coil(i_cmd[:s], i[:s], dt, rig)
-    fld, nb_fit, warns, (field_cov, field_bound) = fit_field(i[:s], b[:s], dt, float(np.max(np.abs(i))) or 1.0,
+    r_ohm, l_h, n_sat, coil_cov = fit_coil(i_cmd[:s], i[:s], dt, rig, with_cov=True)
+    wc = 2.0 * math.pi * rig.amplifier_bandwidth_Hz
+    i_hat = _amplifier_coil(np.ascontiguousarray(i_cmd), dt, AMP_SUBSTEPS, wc * l_h, wc * r_ohm, r_ohm, l_h,
+                            rig.supply_voltage_V, rig.current_limit_A)
+    i_field = field_current(i, i_hat, dt, float(np.std(i[: rest[0]])))
+    fld, nb_fit, warns, (field_cov, field_bound) = fit_field(i_field[:s], b[:s], dt, float(np.max(np.abs(i))) or 1.0,
                                                              with_uncertainty=True)
     phi = _torque_regressors(b, slip, dt, rig)
     (k_yield, drag, k_b), *_ = np.linalg.lstsq(phi[:s], arr["torque_Nm"][:s], rcond=None)
@@ -382,14 +418,12 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
 
     torque_cov = uncertainty.covariance(phi[:s], arr["torque_Nm"][:s] - phi[:s] @ np.array([k_yield, drag, k_b]))
     params = {"resistance_ohm": r_ohm, "inductance_H": l_h, **fld, "yield_coefficient_m3": float(k_yield),
-              "drag_torque_Nm": float(drag), "viscous_Nm_s_per_rad": float(k_b), "hall_offset_V": offset}
+              "drag_torque_Nm": float(drag), "viscous_Nm_s_per_rad": float(k_b), "hall_offset_V": offset,
+              "current_offset_A": i_offset}
     if drag < 0 or k_b < 0:
         warns.append("torque: a negative drag or viscous coefficient (the slip speeds may not separate them)")
 
-    # validation: the identified chain from the command alone, over the whole log, scored on the tail
-    wc = 2.0 * math.pi * rig.amplifier_bandwidth_Hz
-    i_hat = _amplifier_coil(np.ascontiguousarray(i_cmd), dt, AMP_SUBSTEPS, wc * l_h, wc * r_ohm, r_ohm, l_h,
-                            rig.supply_voltage_V, rig.current_limit_A)
+    # validation: the identified chain from the command alone (i_hat), over the whole log, scored on the tail
     q = [math.log(fld["gain_T_per_A"]), math.log(fld["saturation_T"]), fld["hysteresis_alpha"], math.log(fld["bw_beta"]),
          fld["bw_gamma"] / fld["bw_beta"], fld["bw_n"], math.log(fld["eddy_time_constant_s"]), fld["creep_fraction"],
          math.log(fld["creep_time_constant_s"])]
@@ -408,9 +442,10 @@ def fit_actuator(log: dict, rig: RigSpec, split: float = 0.7) -> ActuatorFit:
     fluid_check = _fluid_lag_check(b[:s], slip[:s], tq[:s], dt, rig, (k_yield, drag, k_b))
     if fluid_check["warning"]:
         warns.append(fluid_check["warning"])
-    names = list(_FIELD_NAMES) + ["yield_coefficient_m3", "drag_torque_Nm", "viscous_Nm_s_per_rad"]
+    names = ["resistance_ohm", "inductance_H", *_FIELD_NAMES, "yield_coefficient_m3", "drag_torque_Nm",
+             "viscous_Nm_s_per_rad"]
     cov = np.zeros((len(names), len(names)))
-    cov[:9, :9], cov[9:, 9:] = field_cov, torque_cov
+    cov[:2, :2], cov[2:11, 2:11], cov[11:, 11:] = coil_cov, field_cov, torque_cov
     unc = uncertainty.summary(names, [params[k] for k in names], cov, field_bound)
     for name in unc["not_identifiable"]:
         rel = unc["relative_standard_errors"][name]
@@ -494,5 +529,6 @@ def to_config(base, fit: ActuatorFit):
         "field.bw_gamma": p["bw_gamma"], "field.bw_n": p["bw_n"], "clutch.r_outer_m": r_o,
         "clutch.drag_torque_Nm": max(p["drag_torque_Nm"], 0.0), "fluid.viscosity_Pa_s": eta,
         "sensors.hall_offset_V": p["hall_offset_V"],
+        "sensors.current_offset_A": p.get("current_offset_A", base.sensors.current_offset_A),
     }
     return base.replace(**changes)

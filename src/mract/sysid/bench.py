@@ -13,12 +13,13 @@ the sensors can reach an identified model. The procedures:
 * `identify_coil` -- R and L/R from the current monitor while the amplifier sits on its supply rail
   (a large current step): there L di/dt = +-V_s - R i exactly, so per tick
   i_{k+1} = a i_k + c s_k with a = e^(-dt R/L), c = (1 - a)/R, s_k = +-V_s (the rail);
-* `identify_current_lag` -- the current loop's lag from a small, unsaturated step;
+* `identify_current_lag` -- the current loop's lag from small, unsaturated steps, averaged over many;
 * `identify_lags` -- the eddy lag of the iron and the Hall sensor's own lag from a current step,
   fitted as two first-order lags in series driven by the *measured* current;
 * `identify_creep` -- the slow part of the field from a long step on the torque sensor;
 * `identify_hall_arx` -- paper A's static k B + ARX estimator;
-* `identify_bench` -- all of the above, into the `BenchModels` the controllers get.
+* `identify_bench` -- all of the above, into the `BenchModels` the controllers get; the current
+  monitors are tared first (`TaredBench`: their zero-current reading at rest taken off every record).
 """
 
 from __future__ import annotations
@@ -106,6 +107,24 @@ class VirtualBench:
         return SensorLog(res.t_tick.copy(), res.i_cmd.copy(), meas, float(res.dt_ctrl))
 
 
+class TaredBench:
+    """A bench whose current monitors are tared: the zero-current reading `offset_A` (per clutch, read at
+    rest with zero command, as the Hall tare V0 is) taken off their channels in every record, so that
+    a monitor's offset does not bias R (the rail fit), the maps or the lags."""
+
+    def __init__(self, bench, offset_A):
+        self._bench = bench
+        self.offset_A = np.asarray(offset_A, float).reshape(2)
+        self.dt, self.supply_voltage_V = bench.dt, bench.supply_voltage_V
+        self.current_limit_A, self.has_hall = bench.current_limit_A, bench.has_hall
+
+    def run(self, duration_s: float, currents, seed: int | None = None) -> SensorLog:
+        log = require_log(self._bench.run(duration_s, currents, seed=seed), "bench")
+        meas = log.meas.copy()
+        meas[:, M_I0:M_I0 + 2] -= self.offset_A
+        return SensorLog(log.t_s, log.i_cmd_A, meas, log.dt)
+
+
 def as_bench(bench_or_config) -> Bench:
     """A Bench as it is, or an actuator config wrapped in a VirtualBench."""
     return bench_or_config if hasattr(bench_or_config, "run") and hasattr(bench_or_config, "dt") \
@@ -189,6 +208,7 @@ def static_sweep(bench, i_max_A: float | None = None, levels: int = 31, hold_s: 
 class CoilIdentification:
     resistance_ohm: float
     tau_s: float  # L/R
+    cov: np.ndarray | None = None  # covariance of (R, L/R) from the rail fit's regressors (delta method)
 
     @property
     def inductance_H(self) -> float:
@@ -214,7 +234,13 @@ def fit_coil(log: SensorLog, supply_voltage_V: float, *, min_error_fraction: flo
     (a, c), *_ = np.linalg.lstsq(phi, i[1:][use], rcond=None)
     if not (0.0 < a < 1.0 and c > 0):
         raise InputError("coil data", f"a = {a:.4g}, c = {c:.4g}", "a decaying coil response (0 < a < 1, c > 0)")
-    return CoilIdentification(float((1.0 - a) / c), float(-log.dt / math.log(a)))
+    from mract.sysid import uncertainty
+
+    y = i[1:][use]
+    cov_ac = uncertainty.covariance(phi, y - phi @ np.array([a, c]))
+    to_si = lambda q: ((1.0 - q[0]) / q[1], -log.dt / math.log(q[0]))  # noqa: E731
+    return CoilIdentification(float((1.0 - a) / c), float(-log.dt / math.log(a)),
+                              uncertainty.delta_method(to_si, np.array([a, c]), cov_ac))
 
 
 def identify_coil(bench, seed: int | None = None, hold_s: float = 0.5) -> CoilIdentification:
@@ -238,13 +264,41 @@ def fit_current_lag(log: SensorLog, t_step_s: float) -> float:
     return float(-log.dt / math.log(r)) if 0.0 < r < 1.0 else 0.0
 
 
-def identify_current_lag(bench, seed: int | None = None) -> float:
-    """A step of 1 % of the rated current from 30 %: small enough for the amplifier to stay off its rail."""
+def fit_current_lag_edges(log: SensorLog, edges: np.ndarray, noise_A: float) -> tuple[float, float]:
+    """The current loop's lag from many small steps: the error one tick after each edge over the error
+    at it, both averaged over the edges (sign-corrected), r = <e_1>/<e_0> = e^(-dt/tau_a). A monitor's
+    noise and ADC steps would swamp one edge's e_1; averaged over N edges they shrink by sqrt(N).
+    Returns (tau_a, its standard error from <e_1>'s, noise_A / sqrt(N), by the delta method); tau_a = 0
+    (on the bound) when <e_1> <= 0, the current there within the tick as far as the record shows."""
+    log = require_log(log, "current steps")
+    i, cmd = log.meas[:, M_I0], log.i_cmd_A[:, 0]
+    k = np.searchsorted(log.t_s, np.asarray(edges, float) - 1e-12)
+    k = k[(k >= 1) & (k + 1 < i.size)]
+    if k.size == 0:
+        raise InputError("current step data", np.size(edges), "a record with command steps inside it")
+    sign = np.sign(cmd[k] - cmd[k - 1])
+    e0 = float(np.mean(sign * (cmd[k] - i[k])))
+    e1 = float(np.mean(sign * (cmd[k] - i[k + 1])))
+    r = e1 / e0 if e0 > 0 else 0.0
+    if not 0.0 < r < 1.0:
+        return 0.0, 0.0
+    tau = -log.dt / math.log(r)
+    # d tau / d e1 = dt / (r ln(r)^2 e0)
+    return float(tau), float(log.dt / (r * math.log(r) ** 2 * e0) * noise_A / math.sqrt(k.size))
+
+
+def identify_current_lag(bench, seed: int | None = None, noise_A: float = 0.0,
+                         edges: int = 128) -> tuple[float, float]:
+    """Steps of 1 % of the rated current from 30 % and back, `edges` of them, each held 20 ticks (at
+    least 20 ms): small enough for the amplifier to stay off its rail; `noise_A` the current monitor's
+    noise at rest. (tau_a, its standard error) by `fit_current_lag_edges`."""
     bench = as_bench(bench)
     i0 = 0.3 * bench.current_limit_A
-    t0 = 0.1
-    log = bench.run(0.15, _steps([i0, i0 + 0.01 * bench.current_limit_A], [0.0, t0]), seed=seed)
-    return fit_current_lag(log, t0)
+    hold = max(20 * bench.dt, 0.02)
+    t_edges = 0.1 + hold * np.arange(edges)
+    levels = np.r_[i0, np.where(np.arange(edges) % 2 == 0, i0 + 0.01 * bench.current_limit_A, i0)]
+    log = bench.run(float(t_edges[-1] + hold), _steps(levels, np.r_[0.0, t_edges]), seed=seed)
+    return fit_current_lag_edges(log, t_edges, noise_A)
 
 
 @dataclass(frozen=True)
@@ -254,6 +308,8 @@ class LagFit:
     tau_slow_s: float
     tau_fast_s: float
     rms_residual: float
+    cov: np.ndarray | None = None  # covariance of (tau_slow, tau_fast) from the fit's Jacobian
+    on_bound: tuple = ()  # which of "slow", "fast" ended on an end of its search range
 
 
 def _lag_filter(x, tau: float, dt: float):
@@ -308,7 +364,35 @@ def fit_two_lags(log: SensorLog, column: int, t_step_s: float, static: MonotoneM
         gb = np.r_[0.0, b * np.logspace(-0.15, 0.15, 9)] if b > 0 else np.r_[0.0, np.logspace(math.log10(0.02 * dt), math.log10(0.1 * dt), 5)]
         best = min((sse(x, z), x, z) for x in ga for z in gb if z <= x)
         _, a, b = best
-    return LagFit(float(a), float(b), float(math.sqrt(best[0] / t.size)))
+    cov, bound = _lag_covariance(i, y, t, dt, a, b, slow, fast)
+    return LagFit(float(a), float(b), float(math.sqrt(best[0] / t.size)), cov, bound)
+
+
+def _lag_covariance(i, y, t, dt: float, a: float, b: float, slow, fast):
+    """Covariance of the two lags (`uncertainty.covariance`): the Jacobian of the residual
+    y - g lag(lag(i, a), b) - y0 - d t in (a, b, g, y0, d), the lags' columns by central differences;
+    and which lag sits on an end of its search grid (b = 0 included: no second lag found)."""
+    from mract.sysid import uncertainty
+
+    def x_of(t1, t2):
+        return _lag_filter(_lag_filter(i, t1, dt), t2, dt)
+
+    x = x_of(a, b)
+    base = np.c_[x, np.ones_like(t), t - t[0]]
+    coef, *_ = np.linalg.lstsq(base, y, rcond=None)
+    resid = y - base @ coef
+    cols = []
+    for j, v in enumerate((a, b)):
+        h = 1e-3 * max(v, dt)
+        lo_v = max(v - h, 0.0)
+        up = x_of(v + h, b) if j == 0 else x_of(a, v + h)
+        dn = x_of(lo_v, b) if j == 0 else x_of(a, lo_v)
+        cols.append(-coef[0] * (up - dn) / (v + h - lo_v))
+    jac = np.c_[np.column_stack(cols), -base]
+    cov = uncertainty.covariance(jac, resid)[:2, :2]
+    bound = tuple(name for name, v, grid in (("slow", a, slow), ("fast", b, fast))
+                  if v <= 1.001 * grid[0] or v >= 0.999 * grid[-1])
+    return cov, bound
 
 
 def identify_lags(bench, i0_A: float, i1_A: float, sweep: SweepData, *, has_hall: bool, duration_s: float = 0.6,
@@ -383,6 +467,8 @@ class CreepIdentification:
     rms_residual_A: float
     iterations: int
     torque_of_current: MonotoneMap  # the sweep's ascending map, paired with the model's field
+    cov: np.ndarray | None = None  # covariance of (fraction, tau_s) from the tail fit's Jacobian
+    on_bound: bool = False  # tau_c on an end of its search range, or no creep found (f = 0)
 
 
 def identify_creep(bench, sweep: SweepData, i_step_A: float, *, duration_s: float = 120.0, skip_s: float = 0.5,
@@ -424,7 +510,18 @@ def identify_creep(bench, sweep: SweepData, i_step_A: float, *, duration_s: floa
             break
     t_of_x = MonotoneMap(sweep.equivalent_current(f, tau)[up], sweep.torque_Nm[up])
     xb = t_of_x.inverse_evaluate(yb)
-    return CreepIdentification(f, tau, float(i_step_A), tb, yb, xb, float(x_inf), float(rms), k, t_of_x)
+    cov, on_bound = None, True
+    if f > 0:  # x = x_inf - A e^(-t/tau): Jacobian in (x_inf, A, tau), then f = A/x_inf by the delta method
+        from mract.sysid import uncertainty
+
+        amp = f * x_inf
+        e = np.exp(-tb / tau)
+        jac = np.c_[np.ones_like(tb), -e, -amp * tb / tau**2 * e]
+        cov_q = uncertainty.covariance(jac, xb - (x_inf - amp * e))
+        cov = uncertainty.delta_method(lambda q: (q[1] / q[0], q[2]), np.array([x_inf, amp, tau]), cov_q)
+        on_bound = not (1.001 * 2.0 * skip_s < tau < 0.999 * 2.0 * duration_s)
+    return CreepIdentification(f, tau, float(i_step_A), tb, yb, xb, float(x_inf), float(rms), k, t_of_x, cov,
+                               on_bound)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -492,6 +589,9 @@ def identify_bench(bench, *, seed: int = 11, hall: bool | None = None, arx: bool
     bench = as_bench(bench)
     rest = require_log(bench.run(0.4, 0.0, seed=seed + 2), "rest")
     settled = rest.t_s >= 0.1  # the sensors' own filters start from zero
+    # the current monitors' zero-current offset, read at rest: every later record is tared by it
+    current_offset = rest.meas[settled, M_I0:M_I0 + 2].mean(axis=0)
+    bench = TaredBench(bench, current_offset)
     sweep = static_sweep(bench, seed=seed)
     up = sweep.rising
     raw = MonotoneMap(sweep.i_meas_A[up], sweep.torque_Nm[up])
@@ -508,7 +608,9 @@ def identify_bench(bench, *, seed: int = 11, hall: bool | None = None, arx: bool
                          sweep=sweep, torque_of_current=t_of_x, coil_tau_s=coil.tau_s,
                          creep_fraction=creep.fraction, creep_tau_s=creep.tau_s)
     models.coil_resistance_ohm = coil.resistance_ohm
-    models.current_lag_s = identify_current_lag(bench, seed=seed + 6)
+    models.current_lag_s, current_lag_se = identify_current_lag(bench, seed=seed + 6,
+                                                                noise_A=float(np.std(rest.meas[settled, M_I0])))
+    models.extra["current_lag_se_s"] = current_lag_se
     models.torque_lag_s = torque_lag
     models.eddy_lag_s = lags["eddy_lag_s"]
     models.torque_noise_Nm = float(np.std(torque_rest))
@@ -516,6 +618,7 @@ def identify_bench(bench, *, seed: int = 11, hall: bool | None = None, arx: bool
     models.torque_floor_Nm = float(np.mean(torque_rest))
     models.torque_ceiling_Nm = float(t_of_x(bench.current_limit_A))
     models.extra["creep_identification"] = creep
+    models.extra["current_offset_A"] = float(current_offset[0])
     models.extra["lag_fits"] = lags
     if has_hall:
         v0 = float(np.mean(rest.meas[settled, M_HALL0]))
@@ -535,4 +638,45 @@ def identify_bench(bench, *, seed: int = 11, hall: bool | None = None, arx: bool
             models.arx = ident.bingham_model
             models.extra["paper_a_linear"] = (ident.static, ident.model)
             models.extra["arx_identification"] = ident.reference
+    models.extra["uncertainty"] = bench_uncertainty(models, coil, lags, creep)
     return models
+
+
+def bench_uncertainty(models: BenchModels, coil: CoilIdentification, lags: dict, creep: CreepIdentification) -> dict:
+    """Standard errors of the identified loop parameters (`mract.sysid.uncertainty.summary`: from each
+    fit's Jacobian; the current loop's lag from its averaged ratio's noise) and the names that are not
+    identifiable: on an end of their fit's range, or a relative standard error above 50 %."""
+    from mract.sysid import uncertainty
+
+    names, values, var, bound = [], [], [], []
+
+    def add(name, value, variance, on_bound=False):
+        names.append(name)
+        values.append(float(value))
+        var.append(float(variance) if variance is not None else 0.0)
+        if on_bound:
+            bound.append(name)
+
+    if coil.cov is not None:
+        add("coil_resistance_ohm", coil.resistance_ohm, coil.cov[0, 0])
+        add("coil_tau_s", coil.tau_s, coil.cov[1, 1])
+    add("current_lag_s", models.current_lag_s, models.extra.get("current_lag_se_s", 0.0) ** 2,
+        models.current_lag_s == 0.0)
+    torque_fit = lags["torque_fit"]
+    if torque_fit.cov is not None:
+        v = torque_fit.cov[0, 0] + torque_fit.cov[1, 1] + 2 * torque_fit.cov[0, 1]
+        add("torque_lag_s", models.torque_lag_s, v, "slow" in torque_fit.on_bound)
+    if "hall_fit" in lags and lags["hall_fit"].cov is not None:
+        hall = lags["hall_fit"]
+        eddy_is_slow = lags["eddy_lag_s"] == hall.tau_slow_s
+        ke, kh = (0, 1) if eddy_is_slow else (1, 0)
+        which = ("slow", "fast")
+        add("eddy_lag_s", models.eddy_lag_s, hall.cov[ke, ke], which[ke] in hall.on_bound)
+        add("hall_sensor_lag_s", models.hall_sensor_lag_s, hall.cov[kh, kh], which[kh] in hall.on_bound)
+    elif torque_fit.cov is not None:
+        add("eddy_lag_s", models.eddy_lag_s, torque_fit.cov[0, 0], "slow" in torque_fit.on_bound)
+    if creep.cov is not None:
+        add("creep_fraction", creep.fraction, creep.cov[0, 0], creep.on_bound)
+        add("creep_tau_s", creep.tau_s, creep.cov[1, 1], creep.on_bound)
+    out = uncertainty.summary(names, values, np.diag(var), bound)
+    return {**out, "on_bound": bound}
