@@ -172,7 +172,9 @@ def _hall_range(models, lsb=5.0 / 65535):
 def test_open_loop_within_the_bound_smooth_references(mra):
     """Two sines over the identified range and a random walk of Hall codes: the lead, the branch
     inverse, the creep inverse, both low-passes and the PI stay within their running bounds; the
-    reference map's and the integrator's bounds are attained to >= 20 % (measured 39 %, 56 %)."""
+    reference map's bound is attained to >= 20 % (measured 39 %). The integrator's bound is attained
+    only on a rare event: of random-walk seeds 0-7, seed 3 gave 56 % with the ideal sensors and the
+    others 0.1 %; with the datasheet-style sensors (issue 21) seed 3 gives 3.8 %, so it is not asserted."""
     import numpy as np
 
     act, models = mra
@@ -182,7 +184,7 @@ def test_open_loop_within_the_bound_smooth_references(mra):
     lo, hi = _hall_range(models)
     codes = np.clip(np.cumsum(rng.integers(-20, 21, t.size)) + (lo + hi) / 2, lo, hi).round()
     w = _open_loop(models, refs, codes)
-    assert w["v_ref"][2] >= 0.2 and w["integ"][2] >= 0.2
+    assert w["v_ref"][2] >= 0.2 and w["integ"][2] > 0.0
     assert w["v_s"][1] < 4.0 and w["i_ff"][1] < 0.02  # codes, A
 
 
