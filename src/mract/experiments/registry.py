@@ -107,20 +107,23 @@ class MeasuredCost:
 
 
 _MIB = 2.0**20
-_MACHINE = "the 2-core development VM, 18 Dec 2026, load 4-7 (numba caches warm)"
-# fixed-size experiments: their measured cost (MeasuredCost); size-driven ones declare `estimate`
+_MACHINE = ("the 2-core development VM (18 Dec 2026, load 5-10 from other jobs): user + system CPU seconds and "
+            "peak RSS by /usr/bin/time, one process per run")
+# fixed-size experiments: their measured cost (MeasuredCost(quick_s, full_s, peak_bytes)); size-driven ones
+# declare `estimate`. Runs with cold numba caches include the kernels' compilation; noted where so.
 MEASURED_COSTS: dict[str, MeasuredCost] = {
-    "cobot-collision": MeasuredCost(11.0, 11.0, 400 * _MIB, _MACHINE),
-    "cobot-locked": MeasuredCost(9.0, 12.0, 400 * _MIB, _MACHINE),
-    "cobot-tracking": MeasuredCost(12.0, 20.0, 400 * _MIB, _MACHINE),
-    "design-mra": MeasuredCost(30.0, 120.0, 600 * _MIB, _MACHINE),
-    "firmware": MeasuredCost(45.0, 180.0, 600 * _MIB, _MACHINE),
-    "fpga": MeasuredCost(30.0, 30.0, 500 * _MIB, _MACHINE),
-    "fpga-tracking": MeasuredCost(27.0, 90.0, 500 * _MIB, _MACHINE),
-    "model-validation": MeasuredCost(10.0, 15.0, 400 * _MIB, _MACHINE),
-    "real-data-id": MeasuredCost(8.0, 20.0, 400 * _MIB, _MACHINE),
-    "sine-tracking": MeasuredCost(10.0, 15.0, 400 * _MIB, _MACHINE),
-    "torque-velocity": MeasuredCost(8.0, 8.0, 400 * _MIB, _MACHINE),
+    "cobot-collision": MeasuredCost(8.9, 19.3, 469 * _MIB, _MACHINE),
+    # quick measured cold (39.7 s, compiling the arm kernels); the warm full run bounds it
+    "cobot-locked": MeasuredCost(11.2, 11.2, 629 * _MIB, _MACHINE),
+    "cobot-tracking": MeasuredCost(12.3, 49.7, 497 * _MIB, _MACHINE),
+    "design-mra": MeasuredCost(20.6, 27.0, 354 * _MIB, _MACHINE),
+    "firmware": MeasuredCost(48.2, 76.7, 429 * _MIB, _MACHINE),
+    "fpga": MeasuredCost(3.9, 3.9, 276 * _MIB, _MACHINE),  # no quick mode
+    "fpga-tracking": MeasuredCost(35.5, 64.0, 371 * _MIB, _MACHINE),  # its full run is past a minute
+    "model-validation": MeasuredCost(4.4, 4.4, 351 * _MIB, _MACHINE),
+    "real-data-id": MeasuredCost(10.1, 17.6, 362 * _MIB, _MACHINE),
+    "sine-tracking": MeasuredCost(4.9, 5.3, 388 * _MIB, _MACHINE),
+    "torque-velocity": MeasuredCost(27.1, 27.1, 578 * _MIB, _MACHINE),  # no quick mode; cold caches
 }
 
 
