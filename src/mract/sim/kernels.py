@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from mract.physics.fluid import MRF132DG_B_MAX_T
 from mract.physics.hysteresis import bouc_wen_step
+from mract.physics.thermal import KELVIN, SIGMA
 from mract.sim.allocation import allocate_antagonistic
 from mract.sim.layout import (
     CP_ALPHA,
@@ -542,6 +544,34 @@ def run_ticks(gp, gs, cp, cs, preisach, bouc_wen,
            tick0, n_ticks, log, log_every, ctrl_kind, ctrl_p, ctrl_s, ctrl_ref, int(gp[GP_NCLUTCH]), gp[GP_MODE])
 
 
+@njit(cache=True, error_model="numpy", _nrt=False)
+def run_ticks_thermal(gp, gs, cp, cs, preisach, bouc_wen,
+                      i_cmd, motor_cmd, t_ext, q_imp, v_imp, noise, meas,
+                      tick0, n_ticks, log, log_every, ctrl_kind, ctrl_p, ctrl_s, ctrl_ref,
+                      thp, ths, th_buf, th_a, th_rows):
+    """`run_ticks` with the thermal network advanced in between (`thermal_update`): after every
+    thp[TP_UPDATE_TICKS]-th tick, and after tick thp[TP_LAST_TICK] - 1 over the ticks since the last
+    update (the end of a run whose length is not a whole number of updates; -1: never).
+
+    Compiled without fastmath: the thermal arithmetic is Python's operation for operation (a callee
+    compiled inside a fastmath function got the fast flags too, and 300 * 1e-4 * 10 came out 0.3);
+    the ticks themselves are `run_ticks`, with its own flags.
+    """
+    every = int(thp[TP_UPDATE_TICKS])
+    last = int(thp[TP_LAST_TICK])
+    tick = tick0
+    end = tick0 + n_ticks
+    while tick < end:
+        stop = min(end, (tick // every + 1) * every)
+        run_ticks(gp, gs, cp, cs, preisach, bouc_wen, i_cmd, motor_cmd, t_ext, q_imp, v_imp, noise, meas,
+                  tick, stop - tick, log, log_every, ctrl_kind, ctrl_p, ctrl_s, ctrl_ref)
+        if stop % every == 0:
+            thermal_update(thp, ths, th_buf, th_a, th_rows, cp, meas, log, stop, every)
+        elif stop == last:
+            thermal_update(thp, ths, th_buf, th_a, th_rows, cp, meas, log, stop, stop % every)
+        tick = stop
+
+
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
 def _ticks(gp, gs, cp, cs, preisach, bouc_wen, i_cmd, motor_cmd, t_ext, q_imp, v_imp, noise, meas,
            tick0, n_ticks, log, log_every, ctrl_kind, ctrl_p, ctrl_s, ctrl_ref, n_clutch, mode):
@@ -630,3 +660,242 @@ def torque_pi_tick(p, s, meas, tick, t_ref, i_cmd, motor_cmd):
     i_cmd[tick, 0] = min(max(i, p[CT_I_MIN]), p[CT_I_MAX])
     i_cmd[tick, 1] = 0.0
     motor_cmd[tick] = p[CT_MOTOR_SPEED]
+
+
+# --- thermal tracking inside the kernel ----------------------------------------------------------
+# The thermal update of `sim.thermal_tracking`, compiled, so that `kernels.run_ticks_thermal` runs it
+# inside the kernel instead of returning to Python every 0.1 s.
+#
+# It is the arithmetic of `ThermalTracker.update` written out in scalar form, operation for operation:
+# the RMS current and the mean slip heat T_c * (q_in,k - q') of the interval (paper C eq. 2) as numpy's
+# `mean` forms them (its pairwise summation, `pairwise_sum`), one linearly implicit Euler step of the
+# three-node network C dT/dt = heat in - heat out (paper B eq. 6-7, `mract.physics.thermal.step`, the
+# 3x3 system solved by Gaussian elimination with partial pivoting), then R(t_0), the coil's decay
+# factor exp(-dt R / L), the fluid's yield derating and viscosity at t_m put back into the plant
+# (`ThermalTracker._apply`). Compiled without fastmath, so the compiler may not reorder it. The
+# Python tracker stays the reference (`simulate(..., thermal_kernel=False)`). The only step that
+# could round differently is the 3x3 solve (LAPACK's dgesv against the elimination here); on the
+# free joint with every model on the two paths give the same logs, measurements and temperatures bit
+# for bit (tests/sim/test_thermal_kernel.py).
+
+# thermal parameters thp[TP_*]: the network (ThermalNetwork's fields), the plant constants _apply uses,
+# and the update schedule
+(TP_G1, TP_G2, TP_G3, TP_AREA_M, TP_AREA_C, TP_H, TP_EPS, TP_AMB, TP_C_COIL, TP_C_MANTLE, TP_C_CAP,
+ TP_R20, TP_ALPHA) = range(13)
+(TP_DT, TP_L, TP_KGEOM, TP_ETA_REF, TP_ETA_T, TP_ETA_K, TP_YIELD_T, TP_YIELD_K, TP_FACES, TP_R4, TP_TWO_GAP) = \
+    range(13, 24)
+TP_UPDATE_TICKS, TP_STEPS_PER_TICK, TP_LOG_EVERY, TP_LAST_TICK, TP_SLIP_FROM_LOG, TP_NCLUTCH = range(24, 30)
+N_TP = 30
+# thermal state ths[TS_*]: per clutch k the temperatures at 3k .. 3k+2 (coil, fluid, cap), then
+TS_ROW = 6  # rows written to th_rows so far
+TS_SLIP = 7  # slip heat of clutch k at TS_SLIP + k
+N_TS = 9
+# log columns the slip heat reads (sim.layout.log_columns)
+LOG_QD, LOG_QIN = 2, 3
+LOG_TC = (6 + 6, 6 + 8 + 6)  # c0_t_c_Nm, c1_t_c_Nm
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _block_sum(a, lo, n):
+    """numpy's pairwise_sum on a block of n <= 128: eight running sums, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0 = a[lo]
+    r1 = a[lo + 1]
+    r2 = a[lo + 2]
+    r3 = a[lo + 3]
+    r4 = a[lo + 4]
+    r5 = a[lo + 5]
+    r6 = a[lo + 6]
+    r7 = a[lo + 7]
+    i = 8
+    top = n - n % 8
+    while i < top:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def pairwise_sum(a, n, stack):
+    """sum(a[:n]) added in numpy's order (its add.reduce's `pairwise_sum`: blocks of up to 128, longer
+    runs cut in halves at a multiple of 8), so that sum / n is bit for bit what np.mean returns.
+    Without recursion (a cached numba function that recurses crashed on loading): `stack` (STACK, 4)
+    holds the frames: start, length, phase (0 new, 1 left half running, 2 right half running) and the
+    left half's sum."""
+    depth = 0
+    stack[0, 0] = 0.0
+    stack[0, 1] = n
+    stack[0, 2] = 0.0
+    ret = 0.0
+    while depth >= 0:
+        lo = int(stack[depth, 0])
+        cnt = int(stack[depth, 1])
+        if cnt <= 128:
+            ret = _block_sum(a, lo, cnt)
+            depth -= 1
+            continue
+        half = cnt // 2
+        half -= half % 8
+        phase = stack[depth, 2]
+        if phase == 0.0:
+            stack[depth, 2] = 1.0
+            start, length = lo, half
+        elif phase == 1.0:
+            stack[depth, 3] = ret
+            stack[depth, 2] = 2.0
+            start, length = lo + half, cnt - half
+        else:
+            ret = stack[depth, 3] + ret
+            depth -= 1
+            continue
+        depth += 1
+        stack[depth, 0] = start
+        stack[depth, 1] = length
+        stack[depth, 2] = 0.0
+    return ret
+
+
+STACK = 64  # frames: halving from 2**63 samples down to 128 takes 56
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def network_step(thp, ths, k, current, dt_s, slip_w, a):
+    """`mract.physics.thermal.step` for clutch k's temperatures ths[3k:3k+3] (in place); `a` is a 3x4
+    scratch for the augmented system diag(C / dt) - J | f."""
+    t0 = ths[3 * k]
+    tm = ths[3 * k + 1]
+    tc = ths[3 * k + 2]
+    g1 = thp[TP_G1]
+    g2 = thp[TP_G2]
+    g3 = thp[TP_G3]
+    i2 = math.pow(current, 2.0)
+    p = i2 * (thp[TP_R20] * (1.0 + thp[TP_ALPHA] * (t0 - 20.0)))
+    dp = i2 * thp[TP_R20] * thp[TP_ALPHA]
+    # surface losses, paper B eq. 7: convection + radiation, and their derivatives
+    h = thp[TP_H]
+    eps = thp[TP_EPS]
+    amb = thp[TP_AMB]
+    ta4 = math.pow(amb + KELVIN, 4.0)
+    am = thp[TP_AREA_M]
+    t = tm + KELVIN
+    qm = h * am * (tm - amb) + eps * SIGMA * am * (math.pow(t, 4.0) - ta4)
+    dqm = h * am + 4.0 * eps * SIGMA * am * math.pow(t, 3.0)
+    ac = thp[TP_AREA_C]
+    t = tc + KELVIN
+    qc = h * ac * (tc - amb) + eps * SIGMA * ac * (math.pow(t, 4.0) - ta4)
+    dqc = h * ac + 4.0 * eps * SIGMA * ac * math.pow(t, 3.0)
+    # net heat into each node (eq. 6, slip heat at the fluid node) and its Jacobian
+    f0 = p - g1 * (t0 - tm) - g2 * (t0 - tc)
+    f1 = g1 * (t0 - tm) + g3 * (tc - tm) - qm + slip_w
+    f2 = g2 * (t0 - tc) - g3 * (tc - tm) - qc
+    a[0, 0] = thp[TP_C_COIL] / dt_s - (dp - g1 - g2)
+    a[0, 1] = 0.0 - g1
+    a[0, 2] = 0.0 - g2
+    a[1, 0] = 0.0 - g1
+    a[1, 1] = thp[TP_C_MANTLE] / dt_s - (-g1 - g3 - dqm)
+    a[1, 2] = 0.0 - g3
+    a[2, 0] = 0.0 - g2
+    a[2, 1] = 0.0 - g3
+    a[2, 2] = thp[TP_C_CAP] / dt_s - (-g2 - g3 - dqc)
+    a[0, 3] = f0
+    a[1, 3] = f1
+    a[2, 3] = f2
+    # Gaussian elimination with partial pivoting (the first largest |pivot|, as LAPACK's getf2)
+    for j in range(3):
+        piv = j
+        for i in range(j + 1, 3):
+            if abs(a[i, j]) > abs(a[piv, j]):
+                piv = i
+        if piv != j:
+            for c in range(4):
+                tmp = a[j, c]
+                a[j, c] = a[piv, c]
+                a[piv, c] = tmp
+        for i in range(j + 1, 3):
+            lij = a[i, j] / a[j, j]
+            for c in range(j + 1, 4):
+                a[i, c] -= lij * a[j, c]
+    x2 = a[2, 3] / a[2, 2]
+    x1 = (a[1, 3] - a[1, 2] * x2) / a[1, 1]
+    x0 = (a[0, 3] - a[0, 1] * x1 - a[0, 2] * x2) / a[0, 0]
+    ths[3 * k] = t0 + x0
+    ths[3 * k + 1] = tm + x1
+    ths[3 * k + 2] = tc + x2
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def apply_temperatures(thp, ths, cp, th_rows, t):
+    """`ThermalTracker._apply`: R, the coil decay, the derated yield and the viscous coefficient at the
+    new temperatures into cp, and a row (t, then per clutch coil, fluid, cap temperature and slip heat)."""
+    row = int(ths[TS_ROW])
+    th_rows[row, 0] = t
+    for k in range(int(thp[TP_NCLUTCH])):
+        coil_c = ths[3 * k]
+        fluid_c = ths[3 * k + 1]
+        r = thp[TP_R20] * (1.0 + thp[TP_ALPHA] * (coil_c - 20.0))
+        eta = thp[TP_ETA_REF] * math.exp(-thp[TP_ETA_K] * (fluid_c - thp[TP_ETA_T]))
+        derate = max(0.0, 1.0 - thp[TP_YIELD_K] * (fluid_c - thp[TP_YIELD_T]))
+        cp[k, CP_INV_R] = 1.0 / r
+        cp[k, CP_DECAY_COIL] = math.exp(-thp[TP_DT] * r / thp[TP_L])
+        cp[k, CP_KYIELD] = thp[TP_KGEOM] * derate
+        cp[k, CP_KB] = math.pi * eta * thp[TP_FACES] * thp[TP_R4] / thp[TP_TWO_GAP]
+        th_rows[row, 1 + 4 * k] = coil_c
+        th_rows[row, 2 + 4 * k] = fluid_c
+        th_rows[row, 3 + 4 * k] = ths[3 * k + 2]
+        th_rows[row, 4 + 4 * k] = ths[TS_SLIP + k]
+    ths[TS_ROW] = row + 1
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def thermal_update(thp, ths, th_buf, th_a, th_rows, cp, meas, log, tick_end, n):
+    """`ThermalTracker.update` after tick tick_end - 1, over the n ticks just run. th_a: scratch of
+    (STACK, 4), its first 3 rows the linear system's, the whole of it pairwise_sum's frames."""
+    th_stack = th_a
+    dt = thp[TP_DT]
+    m = thp[TP_STEPS_PER_TICK]
+    n_clutch = int(thp[TP_NCLUTCH])
+    t_end = tick_end * dt * m
+    span = n * dt * m
+    # slip heat: the mean T_c * slip over the log rows of the interval (slip_power)
+    if thp[TP_SLIP_FROM_LOG] != 0.0:
+        le = int(thp[TP_LOG_EVERY])
+        s1 = int(np.rint(t_end / dt))
+        s0 = s1 - int(np.rint(span / dt))
+        r0 = -(-s0 // le)
+        r1 = -(-s1 // le)
+        if r1 <= r0:
+            r0 = (s1 - 1) // le
+            r1 = r0 + 1
+        r1 = min(r1, log.shape[0])
+        cnt = max(r1 - r0, 0)
+        for k in range(n_clutch):
+            d = cp[k, CP_DIR]
+            col = LOG_TC[k]
+            for i in range(cnt):
+                th_buf[i] = log[r0 + i, col] * (d * log[r0 + i, LOG_QIN] - log[r0 + i, LOG_QD])
+            ths[TS_SLIP + k] = pairwise_sum(th_buf, cnt, th_stack) / cnt
+    else:
+        for k in range(n_clutch):
+            ths[TS_SLIP + k] = 0.0
+    for k in range(n_clutch):
+        for i in range(n):
+            x = meas[tick_end - n + i, M_I0 + k]
+            th_buf[i] = x * x
+        i_rms = math.sqrt(pairwise_sum(th_buf, n, th_stack) / n)
+        network_step(thp, ths, k, i_rms, span, ths[TS_SLIP + k], th_a)
+    apply_temperatures(thp, ths, cp, th_rows, t_end)

@@ -103,7 +103,7 @@ def draw_noise(act: Actuator, n_ticks: int, seed: int | None = None) -> np.ndarr
 def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None, t_ext=None, motion=None,
              controller=None, q0: float = 0.0, qd0: float = 0.0, log_every: int | None = None,
              seed: int | None = None, thermal: bool | None = None,
-             progress: Callable[[int, int], None] | None = None) -> SimResult:
+             progress: Callable[[int, int], None] | None = None, thermal_kernel: bool = True) -> SimResult:
     """Simulate the actuator for `duration_s`.
 
     currents: clutch current commands in A, (i0, i1) constants or f(t_tick) -> (n, 2); open loop only.
@@ -115,6 +115,9 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
     thermal: track coil heating and fluid derating (`sim.thermal_tracking`); default on when the
       config has a [thermal] table (as `mract design` writes), and then result.extra["thermal"] has
       the node temperatures every 0.1 s.
+    thermal_kernel: the thermal update runs compiled inside the kernel (`kernels.run_ticks_thermal`);
+      False steps it in Python between kernel calls (`ThermalTracker.update`, the reference it is
+      tested against).
     """
     if not (duration_s > 0 and math.isfinite(duration_s)):
         raise InputError("duration", duration_s, "a positive number of seconds")
@@ -173,13 +176,22 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
             i_cmd, motor_cmd, text, q_imp, v_imp, noise, meas)
     dummy = np.zeros(1)
     dummy_ref = np.zeros(n_ticks)
+    in_kernel = tracker is not None and thermal_kernel
+    if in_kernel:
+        python_ctrl = not (controller is None or isinstance(controller, CompiledController))
+        th = tracker.kernel_arrays(n_ticks, update_ticks, m, -1 if python_ctrl else n_ticks)
+        kernel = lambda *a: kernels.run_ticks_thermal(*a, *th)  # noqa: E731
+        after = lambda tick_end, n: None  # noqa: E731
+        chunk = 20000
+    else:
+        kernel = kernels.run_ticks
+        chunk = update_ticks if tracker else 20000
     if isinstance(controller, CompiledController):
         ref = _per_tick(controller.reference, t_tick, 1, "reference")
-        _run_chunked(args, n_ticks, log, log_every, controller.kind, controller.params, controller.state, ref,
-                     progress, after, update_ticks if tracker else 20000)
+        _run_chunked(kernel, args, n_ticks, log, log_every, controller.kind, controller.params, controller.state,
+                     ref, progress, after, chunk)
     elif controller is None:
-        _run_chunked(args, n_ticks, log, log_every, 0, dummy, dummy, dummy_ref, progress, after,
-                     update_ticks if tracker else 20000)
+        _run_chunked(kernel, args, n_ticks, log, log_every, 0, dummy, dummy, dummy_ref, progress, after, chunk)
     else:
         if hasattr(controller, "reset"):
             controller.reset()
@@ -190,21 +202,23 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
                 raise InputError("controller motor_rpm", w_rpm, f"|speed| <= {act.motor.speed_limit_rpm:g}")
             i_cmd[tick, 0], i_cmd[tick, 1], motor_cmd[tick] = i0, i1, w_rpm * RPM
             rpm[tick] = w_rpm
-            kernels.run_ticks(*args, tick, 1, log, log_every, 2, dummy, dummy, dummy_ref)
-            if tracker is not None and (tick + 1) % update_ticks == 0:
+            kernel(*args, tick, 1, log, log_every, 2, dummy, dummy, dummy_ref)
+            if tracker is not None and not in_kernel and (tick + 1) % update_ticks == 0:
                 after(tick + 1, update_ticks)
             if progress is not None and tick % 1000 == 0:
                 progress(tick, n_ticks)
+    if in_kernel:
+        tracker.take_rows(th[1], th[4])
     rpm = motor_cmd / RPM
     cols = {name: log[:, j] for j, name in enumerate(L.log_columns())}
     extra = {"thermal": tracker.table()} if tracker is not None else {}
     return SimResult(act, dt, dt * m, log_every, cols, t_tick, meas, i_cmd, rpm, extra)
 
 
-def _run_chunked(args, n_ticks, log, log_every, kind, p, s, ref, progress, after, chunk):
+def _run_chunked(kernel, args, n_ticks, log, log_every, kind, p, s, ref, progress, after, chunk):
     for start in range(0, n_ticks, chunk):
         n = min(chunk, n_ticks - start)
-        kernels.run_ticks(*args, start, n, log, log_every, kind, p, s, ref)
+        kernel(*args, start, n, log, log_every, kind, p, s, ref)
         after(start + n, n)
         if progress is not None:
             progress(start + n, n_ticks)

@@ -83,6 +83,55 @@ class ThermalTracker:
             row += [coil_c, fluid_c, cap_c, float(self.slip_w[k])]
         self.rows.append(row)
 
+    def kernel_arrays(self, n_ticks: int, update_ticks: int, steps_per_tick: int, last_tick: int) -> tuple:
+        """(thp, ths, th_buf, th_a, th_rows) for `kernels.run_ticks_thermal`, which then does what
+        `update` does, compiled (`sim.thermal_kernel`); `take_rows` reads its rows back. last_tick: the
+        run's tick count if a shorter last interval is updated too (as `simulate`'s chunks are), else -1."""
+        from mract.sim import kernels as T
+
+        net, f, c = self.net, self.act.fluid, self.act.clutch
+        thp = np.zeros(T.N_TP)
+        for i, name in enumerate(("g_coil_mantle_W_per_K", "g_coil_cap_W_per_K", "g_cap_mantle_W_per_K",
+                                  "area_mantle_m2", "area_cap_m2", "convection_W_per_m2K", "emissivity",
+                                  "ambient_C", "c_coil_J_per_K", "c_mantle_J_per_K", "c_cap_J_per_K",
+                                  "resistance_20C_ohm", "temp_coeff_per_K")):
+            thp[T.TP_G1 + i] = getattr(net, name)
+        thp[T.TP_DT] = self.dt
+        thp[T.TP_L] = self.act.coil.inductance_H
+        thp[T.TP_KGEOM] = self.k_geom
+        thp[T.TP_ETA_REF] = f.viscosity_Pa_s
+        thp[T.TP_ETA_T] = f.viscosity_ref_temp_C
+        thp[T.TP_ETA_K] = f.viscosity_temp_coeff_per_K
+        thp[T.TP_YIELD_T] = f.yield_ref_temp_C
+        thp[T.TP_YIELD_K] = f.yield_temp_coeff_per_K
+        thp[T.TP_FACES] = c.faces
+        thp[T.TP_R4] = c.r_outer_m**4 - c.r_inner_m**4  # as clutch.viscous_coefficient forms it
+        thp[T.TP_TWO_GAP] = 2.0 * c.gap_m
+        thp[T.TP_UPDATE_TICKS] = update_ticks
+        thp[T.TP_STEPS_PER_TICK] = steps_per_tick
+        thp[T.TP_LOG_EVERY] = self.log_every
+        thp[T.TP_LAST_TICK] = last_tick
+        thp[T.TP_SLIP_FROM_LOG] = 0.0 if self.log is None else 1.0
+        thp[T.TP_NCLUTCH] = self.n
+        ths = np.zeros(T.N_TS)
+        for k in range(self.n):
+            ths[3 * k:3 * k + 3] = self.temps[k]
+            ths[T.TS_SLIP + k] = self.slip_w[k]
+        ths[T.TS_ROW] = len(self.rows)
+        th_buf = np.zeros(max(update_ticks, update_ticks * steps_per_tick // self.log_every + 2))
+        th_rows = np.zeros((len(self.rows) + -(-n_ticks // update_ticks) + 1, 1 + 4 * self.n))
+        th_rows[:len(self.rows)] = self.rows
+        return thp, ths, th_buf, np.zeros((T.STACK, 4)), th_rows
+
+    def take_rows(self, ths: np.ndarray, th_rows: np.ndarray) -> None:
+        """The state and rows `kernels.run_ticks_thermal` left in the arrays of `kernel_arrays`."""
+        from mract.sim import kernels as T
+
+        for k in range(self.n):
+            self.temps[k] = ths[3 * k:3 * k + 3].copy()
+            self.slip_w[k] = ths[T.TS_SLIP + k]
+        self.rows = th_rows[:int(ths[T.TS_ROW])].tolist()
+
     def table(self) -> dict[str, np.ndarray]:
         data = np.asarray(self.rows)
         cols = {"t_s": data[:, 0]}
