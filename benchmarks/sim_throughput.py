@@ -8,9 +8,12 @@ hysteresis, ideal sensors.
 Full models (`realtime_factor_full`): the same free joint and push (stick-slip: active, stuck and
 braking phases) with every model on: Bouc-Wen hysteresis, eddy lag, creep, the fluid lag, thermal
 tracking (a [thermal] network of the shape `mract design` writes: coil heating, slip heat into the
-fluid, the fluid's derating and the coil's R(T), updated every 0.1 s), a Hall sensor with 2 kHz
-bandwidth, noise and ADC, the 17-bit encoder; one core (the process is pinned to one CPU where the
-OS allows). Target: >= 1,000. The locked benches `dasa-hall` and `mra-150` under the compiled torque
+fluid, the fluid's derating and the coil's R(T), updated every 0.1 s, compiled into the kernel call:
+`kernels.run_ticks_thermal`), a Hall sensor with 2 kHz bandwidth, noise and ADC, the 17-bit encoder;
+one core (the process is pinned to one CPU where the OS allows). Target: >= 1,000. Beside it,
+`realtime_factor_full_thermal_in_python`: the same runs with the thermal update in Python between
+kernel chunks (`simulate(..., thermal_kernel=False)`, the path before 18 Dec 2026, bit for bit the
+same results). The locked benches `dasa-hall` and `mra-150` under the compiled torque
 PI (`realtime_factor_full_locked`, `realtime_factor_full_bouc_wen`: the slower of the two, no
 thermal), `mra-150` with a 16-cell Preisach model (`realtime_factor_preisach`), and
 `profile_mra150_ns_per_step` (one part removed at a time: where the time goes) as before.
@@ -71,9 +74,9 @@ def push(t):
     return out
 
 
-def run_mract(act, duration, log_every=None):
+def run_mract(act, duration, log_every=None, thermal_kernel=True):
     ctrl = antagonistic_velocity(rate_hz=act.control.rate_Hz, motor_rpm=act.motor.speed_rpm, reference=reference)
-    return simulate(act, duration, controller=ctrl, t_ext=push, log_every=log_every)
+    return simulate(act, duration, controller=ctrl, t_ext=push, log_every=log_every, thermal_kernel=thermal_kernel)
 
 
 def torque_reference(t):
@@ -353,6 +356,9 @@ def main():
         out["realtime_factor_full_scenario"] = ("antagonistic-joint free, push past q_in (stick-slip), Bouc-Wen, "
                                                 "eddy lag, creep, fluid lag, thermal tracking, Hall 2 kHz + noise "
                                                 "+ 12-bit ADC, 17-bit encoder")
+        in_python = realtime(lambda a, d: run_mract(a, d, thermal_kernel=False), heavy, args.duration, args.repeat)
+        out["realtime_factor_full_thermal_in_python"] = in_python["median"]
+        out["realtime_factor_full_thermal_in_python_cpu_time"] = in_python["median_cpu"]
         check = run_mract(heavy, args.duration, log_every=10)
         out["realtime_factor_full_thermal_tracked"] = "thermal" in check.extra
         out["realtime_factor_full_stuck_fraction"] = float(np.mean(np.abs(check.log["qd_rad_s"] - heavy.motor.beta
@@ -408,6 +414,11 @@ def main():
         print(f"mract: realtime x{out['realtime_factor']:.0f} (reduced), x{out['realtime_factor_full']:.0f} (full: "
               f"free joint, stick-slip, thermal), x{out['realtime_factor_full_bouc_wen']:.0f} (locked Bouc-Wen), "
               f"x{out['realtime_factor_preisach']:.0f} (Preisach 16 cells); medians of {args.repeat}, one core: {pinned}")
+        print(f"realtime_factor_full = x{out['realtime_factor_full']:.0f} wall clock, "
+              f"x{out['realtime_factor_full_cpu_time']:.0f} CPU time (target >= 1,000 on one core; thermal update in "
+              f"Python: x{out['realtime_factor_full_thermal_in_python']:.0f} / "
+              f"x{out['realtime_factor_full_thermal_in_python_cpu_time']:.0f}); load average "
+              f"{out['load_average_1min_start']:.1f} -> {out['load_average_1min_end']:.1f}")
     if "speedup_vs_solve_ivp" in out:
         print(f"solve_ivp: mract is x{out['speedup_vs_solve_ivp']:.0f} faster at rtol {out['speedup_rtol']:g} (the "
               f"loosest that keeps max |q' - q'_peer| = {out['max_trajectory_diff_rad_s']:.2e} rad/s); by rtol: "
