@@ -45,6 +45,21 @@ def timed(fn, repeat):
     return out, walls, cpus
 
 
+def pin_one_core():
+    """Pin to one CPU (Linux); returns the previous mask, or None where the OS does not allow it."""
+    try:
+        before = os.sched_getaffinity(0)
+        os.sched_setaffinity(0, {sorted(before)[0]})
+        return before
+    except (AttributeError, OSError):
+        return None
+
+
+def unpin(before) -> None:
+    if before is not None:
+        os.sched_setaffinity(0, before)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10_000)
@@ -61,7 +76,11 @@ def main():
     jobs = V.run_jobs(act, currents, t_ext, qd0)
     V.run_batch(jobs[:4])  # JIT
 
+    # one core: the process is pinned to one CPU for the in-process timing (where the OS allows), and
+    # unpinned again before the Dask workers, which would inherit the mask
+    pinned = pin_one_core()
     (stats, _), walls, cpus = timed(lambda: V.run_all(act, currents, t_ext, qd0, "in-process"), args.repeat)
+    unpin(pinned)
     best, median = min(walls), float(np.median(walls))
     out = {
         "scenario": f"velocity-bound: {args.runs} runs x {V.DURATION_S:g} s, antagonistic joint, 10 kHz plant, "
@@ -75,6 +94,7 @@ def main():
         "runs_per_s": args.runs / median,
         "runs_per_s_best": args.runs / best,
         "runs_per_s_cpu_time": args.runs / float(np.median(cpus)),
+        "one_core": pinned is not None,
         "ns_per_plant_step": median / (args.runs * V.DURATION_S * act.sim.plant_rate_Hz) * 1e9,
         "realtime_factor_aggregate": args.runs * V.DURATION_S / median,
     }
@@ -98,8 +118,9 @@ def main():
     out["identical_to_single_runs"] = bool(identical)
     if args.robustness_plants > 0:
         out.update(robustness(args.robustness_plants))
-    print(f"{args.runs} runs of {V.DURATION_S:g} s: {out['runs_per_s']:.0f} runs/s on one core (median of "
-          f"{args.repeat}; best {out['runs_per_s_best']:.0f})"
+    print(f"{args.runs} runs of {V.DURATION_S:g} s: runs_per_s = {out['runs_per_s']:.0f} on one core (median of "
+          f"{args.repeat}; best {out['runs_per_s_best']:.0f}; CPU time {out['runs_per_s_cpu_time']:.0f}; target >= 2,000; "
+          f"pinned: {pinned is not None}; load average {out['load_average_1min']:.1f})"
           + (f", {out['runs_per_s_dask_2_workers']:.0f} runs/s on 2 Dask workers" if not args.no_dask else "")
           + f"; identical to single runs: {identical}")
     if "robustness_plants_per_s" in out:
