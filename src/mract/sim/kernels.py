@@ -553,9 +553,11 @@ def run_ticks_thermal(gp, gs, cp, cs, preisach, bouc_wen,
     thp[TP_UPDATE_TICKS]-th tick, and after tick thp[TP_LAST_TICK] - 1 over the ticks since the last
     update (the end of a run whose length is not a whole number of updates; -1: never).
 
-    Compiled without fastmath: the thermal arithmetic is Python's operation for operation (a callee
-    compiled inside a fastmath function got the fast flags too, and 300 * 1e-4 * 10 came out 0.3);
-    the ticks themselves are `run_ticks`, with its own flags.
+    Compiled without fastmath: the thermal arithmetic is Python's operation for operation. (Called
+    from inside the fastmath tick loop, `thermal_update` computed 300 * 1e-4 * 10 as 0.3 where Python
+    gives 0.30000000000000004, as if it had taken the loop's fast flags; a two-function example did
+    not show it, so the update is kept out of every fastmath function.) The ticks themselves are
+    `run_ticks`, with its own flags.
     """
     every = int(thp[TP_UPDATE_TICKS])
     last = int(thp[TP_LAST_TICK])
