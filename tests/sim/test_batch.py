@@ -104,3 +104,67 @@ def test_batch_skipping_settled_chains_is_bit_identical(joint):
         res = simulate(joint, duration, currents=currents.expand(r, n_ticks), t_ext=t_ext.expand(r, n_ticks * m),
                        qd0=qd0[r], log_every=1)
         assert np.array_equal(stats[r], B.monitor_log(joint, res, qd0[r])), r
+
+
+def _held_case(joint):
+    """Two runs stuck at +-q_in under held currents (chains settle), the disturbance stepped within the
+    stuck clutch's capacity (still held, another torque) and then beyond it (breaks loose)."""
+    duration = 0.9
+    n_ticks = B.n_ticks_for(joint, duration)
+    m = round(joint.sim.plant_rate_Hz / joint.control.rate_Hz)
+    levels = np.array([[[0.2, 0.05]], [[0.05, 0.25]]])
+    currents = B.Schedule(np.zeros((2, 1), dtype=np.int64), levels)
+    t_ext = B.Schedule(np.array([[0, 4000, 6000], [0, 5000, 7000]], dtype=np.int64),
+                       np.array([[0.0, -3.0, -60.0], [0.0, 2.0, 60.0]]))
+    qin = B.input_speed(joint)
+    qd0 = np.array([qin, -qin])
+    return duration, n_ticks, m, currents, t_ext, qd0
+
+
+def _run_batch_python(joint, duration, currents, t_ext, qd0):
+    """`run_batch` interpreted (its py_func), so that a mutated `repeats_hold` takes effect."""
+    from mract.sim.plant import set_initial
+
+    plant = build(joint)
+    w = B.motor_speed(joint)
+    set_initial(plant, 0.0, 0.0, w)
+    stats = np.zeros((qd0.size, B.N_ST))
+    B.run_batch.py_func(plant.gp, plant.cp, plant.gs, plant.cs, np.empty_like(plant.gs), np.empty_like(plant.cs),
+                        None, None, None, B.n_ticks_for(joint, duration), w, currents.edges, currents.levels,
+                        t_ext.edges, t_ext.levels, qd0, B.monitor_params(joint), stats)
+    return stats
+
+
+def test_batch_skipping_held_steps_is_bit_identical(joint, monkeypatch):
+    """A stuck joint under settled chains and a held disturbance repeats its hold step: the batch only
+    advances q and the clock there (`repeats_hold`), and still gives the one-run path bit for bit; the
+    skip is used, and a skip that ignores a changed disturbance or an unsettled chain is caught."""
+    duration, n_ticks, m, currents, t_ext, qd0 = _held_case(joint)
+    stats = B.simulate_batch(joint, duration, currents, t_ext, qd0)
+    singles = []
+    for r in range(qd0.size):
+        res = simulate(joint, duration, currents=currents.expand(r, n_ticks), t_ext=t_ext.expand(r, n_ticks * m),
+                       qd0=qd0[r], log_every=1)
+        singles.append(B.monitor_log(joint, res, qd0[r]))
+        assert np.array_equal(stats[r], singles[r]), r
+        assert np.all(res.log["qd_rad_s"][100:4000] == qd0[r])  # stuck at q_in until the disturbance steps
+    assert np.all(stats[:, B.ST_BREAKAWAYS] > 0) and np.all(stats[:, B.ST_BREAK_ERRORS] == 0)
+    singles = np.array(singles)
+
+    calls = []
+    real = B.repeats_hold
+
+    def counting(held, settled0, settled1, t_now, t_held):
+        out = real(held, settled0, settled1, t_now, t_held)
+        calls.append(out)
+        return out
+
+    monkeypatch.setattr(B, "repeats_hold", counting)
+    assert np.array_equal(_run_batch_python(joint, duration, currents, t_ext, qd0), singles)
+    assert sum(calls) > 0.3 * len(calls)  # a third of these runs' steps are skipped holds
+
+    # negative controls: the skip without its disturbance check, and without its settled-chain check
+    monkeypatch.setattr(B, "repeats_hold", lambda held, s0, s1, t_now, t_held: held and s0 and s1)
+    assert not np.array_equal(_run_batch_python(joint, duration, currents, t_ext, qd0), singles)
+    monkeypatch.setattr(B, "repeats_hold", lambda held, s0, s1, t_now, t_held: held and t_now == t_held)
+    assert not np.array_equal(_run_batch_python(joint, duration, currents, t_ext, qd0), singles)

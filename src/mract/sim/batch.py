@@ -157,6 +157,15 @@ def _init_stats(st):
     st[ST_EXCESS] = -1e300
 
 
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def repeats_hold(held, settled0, settled1, t_ext, t_held):
+    """True when this plant step is the last one's hold again: the last joint step was a hold from its
+    start (`kernels.joint_step`, no gravity) under the disturbance t_held, both field chains are settled
+    (so T_m is the same) and the disturbance is still t_held. The joint's inputs are then those of
+    the last step, and so are its speed, modes and torques; only q (q += q' dt) and the clock move."""
+    return held and settled0 and settled1 and t_ext == t_held
+
+
 @njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def run_batch(gp, cp, gs0, cs0, gs, cs, preisach0, preisach, bouc_wen, n_ticks, motor_speed, i_edges, i_levels,
               d_edges, d_levels, qd0, mon, stats):
@@ -172,6 +181,8 @@ def run_batch(gp, cp, gs0, cs0, gs, cs, preisach0, preisach, bouc_wen, n_ticks, 
     # differently, and the last bit of q would differ from the one-run path)
     n_clutch = int(gp[L.GP_NCLUTCH])
     mode = gp[L.GP_MODE]
+    dt = gp[L.GP_DT]
+    tsens_decay = gp[L.GP_TSENS_DECAY]
     for r in range(qd0.size):
         # element loops, not slice copies: a slice copy may allocate, which needs reference counting
         for i in range(gs0.size):
@@ -196,6 +207,11 @@ def run_batch(gp, cp, gs0, cs0, gs, cs, preisach0, preisach, bouc_wen, n_ticks, 
         seg_loaded = -1
         c0 = c1 = 0.0
         settled0 = settled1 = False
+        # held: the last joint step was a hold from its start under t_held; a step with the same inputs
+        # is that hold again (`repeats_hold`): only q, the torque sensor and the clock are stepped, with
+        # the operations of the full step (the same numbers: tests/sim/test_batch.py)
+        held = False
+        t_held = 0.0
         for tick in range(n_ticks):
             while i_seg + 1 < i_edges.shape[1] and tick >= i_edges[r, i_seg + 1]:
                 i_seg += 1
@@ -213,8 +229,17 @@ def run_batch(gp, cp, gs0, cs0, gs, cs, preisach0, preisach, bouc_wen, n_ticks, 
                 v_prev = gs[L.GS_QD]
                 m0_prev = cs[0, L.CS_MODE]
                 m1_prev = cs[1, L.CS_MODE]
-                _, settled0, settled1 = K._plant_step_settling(gp, gs, cp, cs, c0, c1, motor_speed, t_ext, 0.0, 0.0,
-                                                               preisach, bouc_wen, n_clutch, mode, settled0, settled1)
+                if repeats_hold(held, settled0, settled1, t_ext, t_held):
+                    gs[L.GS_Q] += gs[L.GS_QD] * dt
+                    total = cs[0, L.CS_TORQUE] + cs[1, L.CS_TORQUE]
+                    gs[L.GS_TSENS] = total + (gs[L.GS_TSENS] - total) * tsens_decay
+                    gs[L.GS_T] += dt
+                else:
+                    _, settled0, settled1, held = K._plant_step_settling(
+                        gp, gs, cp, cs, c0, c1, motor_speed, t_ext, 0.0, 0.0, preisach, bouc_wen, n_clutch, mode,
+                        settled0, settled1)
+                    held = held and grav == 0.0
+                    t_held = t_ext
                 monitor_step(st, mon, qd0[r], gs[L.GS_T], q_prev, v_prev, m0_prev, m1_prev, gs[L.GS_QD], t_ext,
                              cs[0, L.CS_TM], cs[1, L.CS_TM], cs[0, L.CS_MODE], cs[1, L.CS_MODE],
                              cs[0, L.CS_TORQUE], cs[1, L.CS_TORQUE], kb, kd, grav)

@@ -287,6 +287,11 @@ def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
     Clutch k: T_c = T_m sgn(slip) + k_b slip, slip = q_in,k - q' (paper C eq. 2); stuck (slip = 0)
     while the torque that keeps it stuck fits in [-T_m, T_m]. Inputs are held over the step, so
     stuck clutches have zero input acceleration.
+
+    Returns True when the step was a hold from its start (the stuck clutches held at the first pass:
+    speed, modes and torques unchanged, q += q' dt): given the same inputs again (speed, modes, T_m,
+    T_ext, q_in, and no gravity) the next step is the same hold, which `sim.batch.run_batch` uses to
+    skip it. The flag changes no arithmetic.
     """
     j = gp[GP_J]
     kd = gp[GP_KD]
@@ -303,7 +308,8 @@ def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
             cs[k, CS_MODE] = 1.0
         elif slip < 0.0:
             cs[k, CS_MODE] = -1.0
-    for _ in range(MAX_EVENTS):
+    first_hold = False
+    for it in range(MAX_EVENTS):
         # forces of the slipping clutches at the current mode assignment
         f = t_ext - g_q
         d = kd
@@ -327,6 +333,7 @@ def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
                         cs[k, CS_TORQUE] = t_req * share
                 q += v * remaining
                 remaining = 0.0
+                first_hold = it == 0
                 break
             # breaks loose in the direction of the demand
             sgn = 1.0 if t_req > 0.0 else -1.0
@@ -385,6 +392,7 @@ def joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt):
         if cs[k, CS_MODE] != 0.0:
             vin = gs[GS_QIN] * cp[k, CP_DIR]
             cs[k, CS_TORQUE] = _slip_yield(cp, cs, k, cs[k, CS_MODE]) + cp[k, CP_KB] * (vin - v)
+    return first_hold
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
@@ -439,7 +447,8 @@ def _plant_step(gp, gs, cp, cs, i_cmd0, i_cmd1, motor_speed, t_ext, q_imp, v_imp
     field_chain_step(cp, cs, 0, i_cmd0, dt, preisach, bouc_wen)
     if n_clutch > 1:
         field_chain_step(cp, cs, 1, i_cmd1, dt, preisach, bouc_wen)
-    return _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, mode, dt)
+    total, _ = _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, mode, dt)
+    return total
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
@@ -447,22 +456,25 @@ def _plant_step_settling(gp, gs, cp, cs, i_cmd0, i_cmd1, motor_speed, t_ext, q_i
                          n_clutch, mode, settled0, settled1):
     """`_plant_step` for a caller that knows when the commands change: a clutch whose chain has settled
     (`field_chain_settles`) under the command it still gets is not stepped. Returns (total torque,
-    settled0, settled1); pass False for a clutch whose command changed."""
+    settled0, settled1, held: the free joint's step was a hold from its start, `joint_step`); pass
+    False for a clutch whose command changed."""
     dt = gp[GP_DT]
     if not settled0:
         settled0 = field_chain_settles(cp, cs, 0, i_cmd0, dt, preisach, bouc_wen)
     if n_clutch > 1 and not settled1:
         settled1 = field_chain_settles(cp, cs, 1, i_cmd1, dt, preisach, bouc_wen)
-    total = _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, mode, dt)
-    return total, settled0, settled1
+    total, held = _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, mode, dt)
+    return total, settled0, settled1, held
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
 def _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, mode, dt):
-    """The plant step after the field chains: mechanics, torque sensor, clock; returns the total torque."""
+    """The plant step after the field chains: mechanics, torque sensor, clock; returns the total torque
+    and whether a free joint's step was a hold from its start (`joint_step`)."""
     gs[GS_QIN] = gp[GP_BETA] * motor_speed
+    held = False
     if mode == MODE_FREE:
-        joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt)
+        held = joint_step(gp, gs, cp, cs, n_clutch, t_ext, dt)
     else:
         if mode == MODE_LOCKED:
             q_imp = 0.0
@@ -477,7 +489,7 @@ def _mechanics_step(gp, gs, cp, cs, motor_speed, t_ext, q_imp, v_imp, n_clutch, 
     # torque sensor: first-order mechanical bandwidth on the transmitted torque
     gs[GS_TSENS] = total + (gs[GS_TSENS] - total) * gp[GP_TSENS_DECAY]
     gs[GS_T] += dt
-    return total
+    return total, held
 
 
 @njit(cache=True, fastmath=True, error_model="numpy", inline="always")
