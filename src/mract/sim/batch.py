@@ -4,7 +4,8 @@ Each run has its own piecewise-constant schedules (clutch currents by controller
 torque by plant step: `Schedule`) and initial speed, on the plant of one config. The runs advance
 through the same field-chain and mechanics steps as `mract.sim.loop.simulate`
 (`kernels._plant_step_settling`: a clutch whose chain has settled to a fixed point under its held
-command is not stepped again until the command changes, which changes no number), so a batch gives
+command is not stepped again until the command changes, and a stuck joint's hold is not recomputed
+while its inputs repeat, `repeats_hold`; neither changes a number), so a batch gives
 bit for bit the trajectories of the one-run path (`tests/sim/test_batch.py`;
 `benchmarks/monte_carlo.py` checks it on every batch it times). Instead of a log, each run keeps the statistics of paper C Prop. 1 that
 `velocity-bound` needs, updated step by step (`monitor_step`); `monitor_log` computes the same
