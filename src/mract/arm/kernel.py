@@ -6,7 +6,7 @@ s_c = b_c w_mot + u_c - q'_k (u_c: an extra input speed, zero for MR clutches; t
 comparison drives its joints by u_c) and transmits, slipping, T_c = T_m sgn(s_c) + k_b s_c (paper C
 eq. 2) to the joint and -b_c T_c to the motor: every clutch's reaction loads the one motor.
 
-Dynamics (M, bias h = C q' + g from Pinocchio, refreshed once per controller tick):
+Dynamics (M, bias h = C q' + g from `arm.rigid`'s CRBA and RNEA, refreshed once per controller tick):
     M q'' + h + K_d q' = sum_c T_c + tau_ext + J^T F_contact,
     J_m w' = tau_drive - b_m w - sum_c b_c T_c,
 tau_drive from the drive's PI speed loop, clamped to its torque limit (conditional integration).
@@ -17,17 +17,28 @@ accelerations are constant and every slip is affine in time: a slip crossing is 
 split there; the crossing clutch becomes stuck and the stuck set is re-solved as a box LCP
 (`arm.lcp`). Locked and prescribed joints take the 1-DOF kinematic clutch law, backlash included
 (`mract.sim.kernels.kinematic_clutch_torque`).
+
+Design (Pinocchio's split): an immutable model `PlantModel` (named views `Plant`), a data workspace
+`PlantData` (named views `Data`), and the algorithms as free functions over them, one per stage of a tick:
+`control_stage` (the compiled tracker), `dynamics_stage` (M, h, contact kinematics, M^-1), and per plant
+step `plant_step`: `motor_stage` (fields and drive), `imposed_stage`, `slip_modes`, then per event
+interval `forces_stage`, `stuck_set_stage` (box LCP), `first_crossing`, `disturbance_stage`,
+`integrate_stage`; then `log_stage` and `encoder_stage`. `run_ticks` is the one entry point; the model is
+only read, so any number of data workspaces can run on one model, interleaved or not.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
-from mract.arm.control import N_TP, N_TPJ, N_TS, TP_MOTOR, tracker_tick
+from mract.arm import rigid
+from mract.arm.control import N_TP, N_TPJ, N_TS, TP_GRAVITY, TP_MOTOR, TP_SCALED, tracker_tick
 from mract.arm.lcp import solve_box_lcp
 from mract.sim.kernels import field_chain_step, kinematic_clutch_torque
-from mract.sim.layout import CP_KB, CS_I, CS_MODE, CS_TM, CS_TORQUE, GS_QIN, N_CP, N_CS, N_GP, N_GS
+from mract.sim.layout import CS_I, CS_MODE, CS_TM, CS_TORQUE, GS_QIN, N_CP, N_CS, N_GP, N_GS
 
 # arm state st[*]
 ST_T, ST_OMEGA, ST_INTEG, ST_TAU, ST_XH, ST_VH, ST_RES, ST_EXHAUSTED, ST_SOLVES, ST_FC = range(10)
@@ -35,8 +46,8 @@ ST_FMAX = 10  # running max of the contact force, N (every plant step, whatever 
 ST_CAPHITS = 11  # box-LCP solves that ran out of pivots (`lcp.MAX_PIVOTS`) before an exact stuck set
 N_ST = 12
 # motor parameters mp[*]
-MP_J, MP_B, MP_TLIM, MP_KP, MP_KI, MP_SOURCE, MP_DT, MP_STEPS = range(8)
-N_MP = 8
+MP_J, MP_B, MP_TLIM, MP_KP, MP_KI, MP_SOURCE, MP_DT = range(7)
+N_MP = 7
 # joint parameters jp[k, *]; modes as the 1-DOF kernel
 JP_KD, JP_MODE = 0, 1
 N_JP = 2
@@ -147,313 +158,6 @@ def _log_row(n, q, v, st, cs, M, acc, lam_max, log, row):
         log[row, col + 3] = cs[c, CS_MODE]
 
 
-@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
-def arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
-              u_in, i_cmd, w_ref, q_imp, v_imp, acc, lam_warm, f, a, stuck, A, b, lo, hi, lam, mw,
-              jk, beta, kb, tmfix, free, kd, lcp_f, lcp_i, steps, log, row, log_every, step0, lam_max):
-    """Advance the arm by `steps` plant steps of mp[MP_DT] (see the module docstring), logging every
-    `log_every`-th; f .. kd are work arrays. One call per tick: no per-step call overhead. Returns the row."""
-    dt = mp[MP_DT]
-    nc = 2 * n
-    nx = n + 1
-    # what holds over the tick, read once into 1-D work arrays: cheaper to index than the 2-D tables
-    for c in range(nc):
-        jk[c] = int(cx[c, CX_JOINT])
-        beta[c] = cx[c, CX_BETA]
-        kb[c] = cp[c, CP_KB]
-        tmfix[c] = cx[c, CX_TMFIX]
-    all_free = True
-    for k in range(n):
-        free[k] = 1 if jp[k, JP_MODE] == J_FREE else 0
-        all_free = all_free and free[k] != 0
-        kd[k] = jp[k, JP_KD]
-    contact_on = kp[KP_ON] != 0.0
-    motor_pi = mp[MP_SOURCE] == 0.0
-    for step in range(steps):
-        for c in range(nc):
-            if tmfix[c] >= 0.0:
-                cs[c, CS_TM] = tmfix[c]
-            else:
-                field_chain_step(cp, cs, c, i_cmd[c], dt, None, None)
-        omega = st[ST_OMEGA]
-        if motor_pi:
-            err = w_ref - omega
-            tau = mp[MP_KP] * err + st[ST_INTEG]
-            lim = mp[MP_TLIM]
-            if tau > lim:
-                tau = lim
-            elif tau < -lim:
-                tau = -lim
-            else:
-                st[ST_INTEG] += mp[MP_KI] * err * dt
-            st[ST_TAU] = tau
-        else:
-            st[ST_TAU] = 0.0
-        if not all_free:
-            # locked / prescribed joints: imposed motion and the kinematic clutch law (reaction still loads the motor)
-            q_imp_s = q_imp[step]
-            v_imp_s = v_imp[step]
-            for k in range(n):
-                if free[k] != 0:
-                    continue
-                if jp[k, JP_MODE] == J_PRESCRIBED:
-                    q[k] = q_imp_s[k]
-                    v[k] = v_imp_s[k]
-                else:
-                    v[k] = 0.0
-                for c in (2 * k, 2 * k + 1):
-                    gsj[k, GS_QIN] = abs(beta[c]) * omega + u_in[c]
-                    kinematic_clutch_torque(gpj[k], gsj[k], cp, cs, c, v[k], dt)
-        # held input speeds may have jumped at the tick: modes follow the slip's sign; at exactly zero
-        # slip the clutch is a candidate for the stuck set and the LCP decides
-        for c in range(nc):
-            if free[jk[c]] == 0:
-                continue
-            s = beta[c] * omega + u_in[c] - v[jk[c]]
-            cs[c, CS_MODE] = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-
-        remaining = dt
-        events = 0
-        while remaining > 0.0:
-            fc = _contact_force(q, q0, p0, jac, kp, st, n) if contact_on else 0.0
-            st[ST_FC] = fc
-            for k in range(n):
-                f[k] = tau_ext[k] - h[k] - kd[k] * v[k]
-                if contact_on:
-                    for r in range(3):
-                        f[k] -= jac[r, k] * kp[KP_N0 + r] * fc
-            f[n] = st[ST_TAU] - mp[MP_B] * omega
-            m = 0
-            for c in range(nc):
-                k = jk[c]
-                if free[k] == 0:
-                    f[n] -= beta[c] * cs[c, CS_TORQUE]
-                    continue
-                if cs[c, CS_MODE] == 0.0:
-                    stuck[m] = c
-                    m += 1
-                    continue
-                s = beta[c] * omega + u_in[c] - v[k]
-                torque = cs[c, CS_MODE] * cs[c, CS_TM] + kb[c] * s
-                cs[c, CS_TORQUE] = torque
-                f[k] += torque
-                f[n] -= beta[c] * torque
-            # a = M^-1 (f - W lam) with lam from the box LCP of the stuck set
-            for i in range(nx):
-                acc_i = 0.0
-                for j in range(nx):
-                    acc_i += minv[i, j] * f[j]
-                a[i] = acc_i
-            if m > 0:
-                for i in range(m):
-                    c = stuck[i]
-                    k = jk[c]
-                    for r in range(nx):  # M^-1 w_c, w_c = -e_k + b_c e_mot
-                        mw[r, i] = -minv[r, k] + beta[c] * minv[r, n]
-                for i in range(m):
-                    ci = stuck[i]
-                    ki = jk[ci]
-                    b[i] = -a[ki] + beta[ci] * a[n]
-                    for j in range(m):
-                        A[i, j] = -mw[ki, j] + beta[ci] * mw[n, j]
-                    lo[i] = -cs[ci, CS_TM]
-                    hi[i] = cs[ci, CS_TM]
-                    lam[i] = min(max(lam_warm[ci], lo[i]), hi[i])
-                res, capped = solve_box_lcp(A, b, lo, hi, lam, m, lcp_f, lcp_i)
-                st[ST_SOLVES] += 1.0
-                if capped:
-                    st[ST_CAPHITS] += 1.0
-                if res > st[ST_RES]:
-                    st[ST_RES] = res
-                for i in range(m):
-                    for r in range(nx):
-                        a[r] -= mw[r, i] * lam[i]
-                for i in range(m):
-                    c = stuck[i]
-                    lam_warm[c] = lam[i]
-                    cs[c, CS_TORQUE] = lam[i]
-                    sdd = -a[jk[c]] + beta[c] * a[n]
-                    if lam[i] >= hi[i] and sdd > BREAK_TOL:
-                        cs[c, CS_MODE] = 1.0
-                    elif lam[i] <= lo[i] and sdd < -BREAK_TOL:
-                        cs[c, CS_MODE] = -1.0
-            # first slip crossing among the slipping clutches of free joints
-            t_hit = remaining
-            c_hit = -1
-            for c in range(nc):
-                k = jk[c]
-                if free[k] == 0 or cs[c, CS_MODE] == 0.0:
-                    continue
-                s = beta[c] * omega + u_in[c] - v[k]
-                sdd = -a[k] + beta[c] * a[n]
-                if s * sdd < 0.0:
-                    t = -s / sdd
-                    if t < t_hit:
-                        t_hit = t
-                        c_hit = c
-            # disturbance of each joint as Prop. 1 sees it: everything but its own inertia, damping and pair
-            for k in range(n):
-                if free[k] == 0:
-                    continue
-                delta = tau_ext[k] - h[k]
-                if contact_on:
-                    for r in range(3):
-                        delta -= jac[r, k] * kp[KP_N0 + r] * fc
-                for j in range(n):
-                    if j != k:
-                        delta -= M[k, j] * a[j]
-                ex = abs(delta) - cs[2 * k, CS_TM] - cs[2 * k + 1, CS_TM]
-                if ex > acc[k, ACC_EXCESS]:
-                    acc[k, ACC_EXCESS] = ex
-            w0 = abs(omega)
-            for k in range(n):
-                if free[k] != 0:
-                    q[k] += v[k] * t_hit + 0.5 * a[k] * t_hit * t_hit
-                    v[k] += a[k] * t_hit
-            omega += a[n] * t_hit
-            w1 = abs(omega)
-            for k in range(n):
-                vin = max(w0, w1) * abs(beta[2 * k]) + max(abs(u_in[2 * k]), abs(u_in[2 * k + 1]))
-                if vin > acc[k, ACC_VIN]:
-                    acc[k, ACC_VIN] = vin
-            if contact_on:
-                ah = fc / kp[KP_MH]
-                st[ST_XH] += st[ST_VH] * t_hit + 0.5 * ah * t_hit * t_hit
-                st[ST_VH] += ah * t_hit
-            remaining -= t_hit
-            if c_hit >= 0:
-                cs[c_hit, CS_MODE] = 0.0
-                k = jk[c_hit]
-                v[k] = beta[c_hit] * omega + u_in[c_hit]  # exactly at the crossing
-                events += 1
-                if events >= MAX_EVENTS and remaining > 0.0:
-                    # event budget spent (chattering at zero net torque): finish with the current accelerations
-                    for kk in range(n):
-                        if free[kk] != 0:
-                            q[kk] += v[kk] * remaining + 0.5 * a[kk] * remaining * remaining
-                            v[kk] += a[kk] * remaining
-                    omega += a[n] * remaining
-                    st[ST_EXHAUSTED] += 1.0
-                    remaining = 0.0
-        # stuck clutches stay exactly at zero slip (removes rounding drift); slipping ones' torque at the end
-        for c in range(nc):
-            k = jk[c]
-            if free[k] != 0 and cs[c, CS_MODE] == 0.0:
-                v[k] = beta[c] * omega + u_in[c]
-        for c in range(nc):
-            k = jk[c]
-            if free[k] != 0 and cs[c, CS_MODE] != 0.0:
-                cs[c, CS_TORQUE] = cs[c, CS_MODE] * cs[c, CS_TM] + kb[c] * (beta[c] * omega + u_in[c] - v[k])
-        st[ST_OMEGA] = omega
-        st[ST_T] += dt
-        if contact_on:
-            fc = _contact_force(q, q0, p0, jac, kp, st, n)
-            st[ST_FMAX] = max(st[ST_FMAX], fc)
-            st[ST_FC] = fc
-        if (step0 + step + 1) % log_every == 0 and row < log.shape[0]:
-            _log_row(n, q, v, st, cs, M, acc, lam_max, log, row)
-            row += 1
-    return row
-
-
-# One tick's arrays live in one float64 workspace W and one int64 array I: numba's dispatcher
-# type-checks every argument, about 120 ns per array, and ~40 arguments cost a fifth of a tick; the
-# work arrays live there too, because each allocation in the kernel costs about as much.
-# `_layout` is the one definition of both layouts; the loop holds the same state views from Python.
-# I[*]: joints, next log row, log every, next plant step, want lambda_max, compiled tracker on, steps per tick
-I_N, I_ROW, I_LOG_EVERY, I_STEP0, I_LAMBDA, I_CTRL, I_SPT = range(7)
-N_I = 7
-
-
-@njit(cache=True, inline="always")
-def _take(W, o, size):
-    return W[o:o + size], o + size
-
-
-@njit(cache=True, inline="always")
-def _layout(W, I, n):
-    """(state views of W, work views of W and I); raises if W or I does not have the layout's size."""
-    nc = 2 * n
-    o = 0
-    q, o = _take(W, o, n)
-    v, o = _take(W, o, n)
-    st, o = _take(W, o, N_ST)
-    mp, o = _take(W, o, N_MP)
-    jp, o = _take(W, o, n * N_JP)
-    cx, o = _take(W, o, nc * N_CX)
-    cp, o = _take(W, o, nc * N_CP)
-    cs, o = _take(W, o, nc * N_CS)
-    gpj, o = _take(W, o, n * N_GP)
-    gsj, o = _take(W, o, n * N_GS)
-    tau_ext, o = _take(W, o, n)
-    jac, o = _take(W, o, 3 * n)
-    p0, o = _take(W, o, 3)
-    kp, o = _take(W, o, N_KP)
-    u_in, o = _take(W, o, nc)
-    i_cmd, o = _take(W, o, nc)
-    w_ref, o = _take(W, o, 1)
-    acc, o = _take(W, o, 2 * n)
-    lam_warm, o = _take(W, o, nc)
-    minv, o = _take(W, o, (n + 1) * (n + 1))
-    tp, o = _take(W, o, N_TP)
-    tpj, o = _take(W, o, n * N_TPJ)
-    ts, o = _take(W, o, N_TS * n)
-    q_enc, o = _take(W, o, n)
-    enc_res, o = _take(W, o, n)
-    # work arrays
-    q0, o = _take(W, o, n)
-    f, o = _take(W, o, n + 1)
-    a, o = _take(W, o, n + 1)
-    A, o = _take(W, o, nc * nc)
-    b, o = _take(W, o, nc)
-    lo, o = _take(W, o, nc)
-    hi, o = _take(W, o, nc)
-    lam, o = _take(W, o, nc)
-    mw, o = _take(W, o, (n + 1) * nc)
-    beta, o = _take(W, o, nc)
-    kb, o = _take(W, o, nc)
-    tmfix, o = _take(W, o, nc)
-    kd, o = _take(W, o, n)
-    low, o = _take(W, o, n * n)
-    col, o = _take(W, o, n)
-    tw, o = _take(W, o, 3 * n)
-    lcp_f, o = _take(W, o, (nc + 3) * nc)
-    oi = N_I
-    stuck, oi = _take(I, oi, nc)
-    jk, oi = _take(I, oi, nc)
-    idx, oi = _take(I, oi, n)
-    free, oi = _take(I, oi, n)
-    lcp_i, oi = _take(I, oi, 4 * nc)
-    if o != W.shape[0] or oi != I.shape[0]:
-        raise ValueError("arm workspace: size does not match the layout")
-    state = (q, v, st, mp, jp.reshape((n, N_JP)), cx.reshape((nc, N_CX)), cp.reshape((nc, N_CP)),
-             cs.reshape((nc, N_CS)), gpj.reshape((n, N_GP)), gsj.reshape((n, N_GS)), tau_ext, jac.reshape((3, n)),
-             p0, kp, u_in, i_cmd, w_ref, acc.reshape((n, 2)), lam_warm, minv.reshape((n + 1, n + 1)), tp,
-             tpj.reshape((n, N_TPJ)), ts.reshape((N_TS, n)), q_enc, enc_res)
-    work = (q0, f, a, A.reshape((nc, nc)), b, lo, hi, lam, mw.reshape((n + 1, nc)), beta, kb, tmfix, kd,
-            low.reshape((n, n)), col, tw.reshape((3, n)), stuck, jk, idx, free, lcp_f.reshape((nc + 3, nc)),
-            lcp_i.reshape((4, nc)))
-    return state, work
-
-
-def workspace(n: int):
-    """Zeroed W and I for an arm of n joints (I[I_N] = n)."""
-    nc = 2 * n
-    size_w = (n * (5 + N_JP + N_GP + N_GS + 3 + 2 + N_TPJ + N_TS) + nc * (N_CX + N_CP + N_CS + 3)
-              + N_ST + N_MP + 3 + N_KP + 1 + (n + 1) ** 2 + N_TP
-              + n * (8 + n) + nc * (nc + n + 8) + 2 + (nc + 3) * nc)  # the work arrays
-    W = np.zeros(size_w)
-    I = np.zeros(N_I + 2 * nc + 2 * n + 4 * nc, np.int64)
-    I[I_N] = n
-    return W, I
-
-
-def workspace_views(W, I):
-    """The state views of W: q, v, st, mp, jp, cx, cp, cs, gpj, gsj, tau_ext, jac, p0, kp, u_in, i_cmd,
-    w_ref (1), acc, lam_warm, minv, tp, tpj, ts, q_enc, enc_res."""
-    return _layout(W, I, int(I[I_N]))[0]
-
-
 @njit(cache=True, fastmath=True, error_model="numpy")
 def _lambda_max(M, jp, n, work):
     """Largest eigenvalue of the free-joint block of M (eq. 15's lambda_max(M)), by cyclic Jacobi
@@ -507,47 +211,559 @@ def _lambda_max(M, jp, n, work):
     return lam
 
 
-# no reference counting in the tick (_nrt=False): the atomic increments and decrements on every view
-# and array argument of the inlined helpers cost more than the arithmetic; nothing here allocates
-@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
-def run_tick(W, I, M, h, g_c, Mc, log, imposed, refs, q_enc_log):
-    """mp[MP_STEPS] plant steps on the workspace W, I (`_layout`) from plant step I[I_STEP0] on, with
-    the model terms from Pinocchio (M and bias h at q for the plant, g_c and Mc at q_enc for the
-    tracker; passed as they come rather than copied into W, which would cost more than their dispatch).
 
-    At a tick's first plant step the compiled tracker runs (if I[I_CTRL]: it reads the tick's row of
-    the references refs (2, ticks, n: q, q') and writes i_cmd); then M^-1 once, the steps (logging every
-    I[I_LOG_EVERY]-th from row I[I_ROW]), the encoders into q_enc and q_enc_log[tick + 1]; I[I_ROW] and
-    I[I_STEP0] move on. imposed: (2, steps per tick, n) motion (q, q') of prescribed joints.
-    """
+
+# --- the named layouts -------------------------------------------------------------------------------
+# A run is a model and a data workspace (Pinocchio's split). The model (`PlantModel`) is everything fixed
+# for the run: the arm's rigid-body tree and the controller's own one, clutch, motor, joint-mode, contact
+# and tracker parameters; it is read-only (its buffers are not writeable, so a stage that tried to write it
+# would not compile) and any number of data workspaces may run on it. The data (`PlantData`) is the state
+# and every work array of one run. Each lives in one float64 buffer and one int64 buffer, because numba's
+# dispatcher type-checks every argument (about 120 ns per array): the entry point takes the four buffers
+# and builds the named views (`Plant`, `Data`) inside the compiled code, where they cost nothing.
+# `_model_layout` and `_data_layout` are the one definition of each layout.
+
+Plant = namedtuple("Plant", "n log_every want_lambda ctrl spt every_step mp jp cx cp gpj kp enc_res jk beta kb "
+                            "tmfix kd free chain cchain tp tpj")
+Data = namedtuple("Data", "hdr q v st cs gsj tau_ext u_in i_cmd w_ref acc lam_warm M h minv jac p0 q0 g_c Mc ts "
+                          "q_enc f a A b lo hi lam mw low col tw lcp_f cw stuck idx lcp_i")
+# model ints I[*]
+I_N, I_LOG_EVERY, I_LAMBDA, I_CTRL, I_SPT, I_EVERY_STEP = range(6)
+N_I = 6
+# data ints hdr[*]: next log row, next plant step
+D_ROW, D_STEP0 = 0, 1
+N_D = 2
+ST_LAMBDA = N_ST  # lambda_max(M) of the last refresh (logged)
+N_STD = N_ST + 1
+
+
+@njit(cache=True, inline="always")
+def _take(W, o, size):
+    return W[o:o + size], o + size
+
+
+@njit(cache=True, inline="always")
+def _chain_layout(W, I, o, oi, n):
+    axis, o = _take(W, o, 3 * n)
+    rot, o = _take(W, o, 9 * n)
+    trans, o = _take(W, o, 3 * n)
+    mass, o = _take(W, o, n)
+    hcom, o = _take(W, o, 3 * n)
+    inertia, o = _take(W, o, 9 * n)
+    armature, o = _take(W, o, n)
+    gravity, o = _take(W, o, 3)
+    tool_rot, o = _take(W, o, 9)
+    tool_trans, o = _take(W, o, 3)
+    parent, oi = _take(I, oi, n)
+    tool_joint, oi = _take(I, oi, 1)
+    ch = rigid.Chain(parent, axis.reshape((n, 3)), rot.reshape((n, 3, 3)), trans.reshape((n, 3)), mass,
+                     hcom.reshape((n, 3)), inertia.reshape((n, 3, 3)), armature, gravity, tool_rot.reshape((3, 3)),
+                     tool_trans, tool_joint)
+    return ch, o, oi
+
+
+@njit(cache=True, inline="always")
+def _model_layout(W, I):
     n = I[I_N]
-    spt = I[I_SPT]
-    tick = I[I_STEP0] // spt
-    sub_step = I[I_STEP0] % spt
-    state, work = _layout(W, I, n)
-    (q, v, st, mp, jp, cx, cp, cs, gpj, gsj, tau_ext, jac, p0, kp, u_in, i_cmd, w_ref_slot, acc, lam_warm, minv,
-     tp, tpj, ts, q_enc, enc_res) = state
-    q0, f, a, A, b, lo, hi, lam, mw, beta, kb, tmfix, kd, low, col, tw, stuck, jk, idx, free, lcp_f, lcp_i = work
-    if I[I_CTRL] != 0 and sub_step == 0:
-        tracker_tick(tp, tpj, ts, q_enc, refs[0, tick], refs[1, tick], g_c, Mc, i_cmd, tw)
-        w_ref_slot[0] = tp[TP_MOTOR]
-    w_ref = w_ref_slot[0]
-    for i in range(n):  # Pinocchio's CRBA fills the upper triangle only
-        for j in range(i):
-            M[i, j] = M[j, i]
-    free_inverse(M, jp, mp, n, minv, idx, low, col)
-    lam_max = _lambda_max(M, jp, n, low) if I[I_LAMBDA] != 0 else 0.0  # low: free after free_inverse
+    nc = 2 * n
+    o = 0
+    mp, o = _take(W, o, N_MP)
+    jp, o = _take(W, o, n * N_JP)
+    cx, o = _take(W, o, nc * N_CX)
+    cp, o = _take(W, o, nc * N_CP)
+    gpj, o = _take(W, o, n * N_GP)
+    kp, o = _take(W, o, N_KP)
+    enc_res, o = _take(W, o, n)
+    beta, o = _take(W, o, nc)
+    kb, o = _take(W, o, nc)
+    tmfix, o = _take(W, o, nc)
+    kd, o = _take(W, o, n)
+    tp, o = _take(W, o, N_TP)
+    tpj, o = _take(W, o, n * N_TPJ)
+    oi = N_I
+    jk, oi = _take(I, oi, nc)
+    free, oi = _take(I, oi, n)
+    chain, o, oi = _chain_layout(W, I, o, oi, n)
+    cchain, o, oi = _chain_layout(W, I, o, oi, n)
+    P = Plant(n, I[I_LOG_EVERY], I[I_LAMBDA] != 0, I[I_CTRL] != 0, I[I_SPT], I[I_EVERY_STEP] != 0, mp,
+              jp.reshape((n, N_JP)), cx.reshape((nc, N_CX)), cp.reshape((nc, N_CP)), gpj.reshape((n, N_GP)), kp,
+              enc_res, jk, beta, kb, tmfix, kd, free, chain, cchain, tp, tpj.reshape((n, N_TPJ)))
+    return P, o, oi
+
+
+@njit(cache=True, inline="always")
+def _data_layout(W, I, n):
+    nc = 2 * n
+    o = 0
+    q, o = _take(W, o, n)
+    v, o = _take(W, o, n)
+    st, o = _take(W, o, N_STD)
+    cs, o = _take(W, o, nc * N_CS)
+    gsj, o = _take(W, o, n * N_GS)
+    tau_ext, o = _take(W, o, n)
+    u_in, o = _take(W, o, nc)
+    i_cmd, o = _take(W, o, nc)
+    w_ref, o = _take(W, o, 1)
+    acc, o = _take(W, o, 2 * n)
+    lam_warm, o = _take(W, o, nc)
+    M, o = _take(W, o, n * n)
+    h, o = _take(W, o, n)
+    minv, o = _take(W, o, (n + 1) * (n + 1))
+    jac, o = _take(W, o, 3 * n)
+    p0, o = _take(W, o, 3)
+    q0, o = _take(W, o, n)
+    g_c, o = _take(W, o, n)
+    Mc, o = _take(W, o, n * n)
+    ts, o = _take(W, o, N_TS * n)
+    q_enc, o = _take(W, o, n)
+    # work arrays
+    f, o = _take(W, o, n + 1)
+    a, o = _take(W, o, n + 1)
+    A, o = _take(W, o, nc * nc)
+    b, o = _take(W, o, nc)
+    lo, o = _take(W, o, nc)
+    hi, o = _take(W, o, nc)
+    lam, o = _take(W, o, nc)
+    mw, o = _take(W, o, (n + 1) * nc)
+    low, o = _take(W, o, n * n)
+    col, o = _take(W, o, n)
+    tw, o = _take(W, o, 3 * n)
+    lcp_f, o = _take(W, o, (nc + 3) * nc)
+    rl, o = _take(W, o, 9 * n)
+    orot, o = _take(W, o, 9 * n)
+    opos, o = _take(W, o, 3 * n)
+    cww, o = _take(W, o, 3 * n)
+    cwv, o = _take(W, o, 3 * n)
+    cwaw, o = _take(W, o, 3 * n)
+    cwav, o = _take(W, o, 3 * n)
+    cwfn, o = _take(W, o, 3 * n)
+    cwff, o = _take(W, o, 3 * n)
+    cw = rigid.ChainWork(rl.reshape((n, 3, 3)), orot.reshape((n, 3, 3)), opos.reshape((n, 3)), cww.reshape((n, 3)),
+                         cwv.reshape((n, 3)), cwaw.reshape((n, 3)), cwav.reshape((n, 3)), cwfn.reshape((n, 3)),
+                         cwff.reshape((n, 3)))
+    oi = 0
+    hdr, oi = _take(I, oi, N_D)
+    stuck, oi = _take(I, oi, nc)
+    idx, oi = _take(I, oi, n)
+    lcp_i, oi = _take(I, oi, 4 * nc)
+    D = Data(hdr, q, v, st, cs.reshape((nc, N_CS)), gsj.reshape((n, N_GS)), tau_ext, u_in, i_cmd, w_ref,
+             acc.reshape((n, 2)), lam_warm, M.reshape((n, n)), h, minv.reshape((n + 1, n + 1)), jac.reshape((3, n)), p0,
+             q0, g_c, Mc.reshape((n, n)), ts.reshape((N_TS, n)), q_enc, f, a, A.reshape((nc, nc)), b, lo, hi, lam,
+             mw.reshape((n + 1, nc)), low.reshape((n, n)), col, tw.reshape((3, n)), lcp_f.reshape((nc + 3, nc)), cw,
+             stuck, idx, lcp_i.reshape((4, nc)))
+    return D, o, oi
+
+
+@njit(cache=True)
+def _model_size(W, I):
+    _, o, oi = _model_layout(W, I)
+    return o, oi
+
+
+@njit(cache=True)
+def _data_size(W, I, n):
+    _, o, oi = _data_layout(W, I, n)
+    return o, oi
+
+
+@njit(cache=True)
+def _model_views(W, I):
+    P, o, oi = _model_layout(W, I)
+    if o != W.shape[0] or oi != I.shape[0]:
+        raise ValueError("arm model: size does not match the layout")
+    return P
+
+
+@njit(cache=True)
+def _data_views(W, I, n):
+    D, o, oi = _data_layout(W, I, n)
+    if o != W.shape[0] or oi != I.shape[0]:
+        raise ValueError("arm data: size does not match the layout")
+    return D
+
+
+_PROBE = 1 << 16
+
+
+class PlantModel:
+    """The immutable model of one arm setup (see the layout note above): n joints, a log row every
+    `log_every` plant steps, lambda_max(M) logged or not, the compiled tracker on or not, `spt` plant steps
+    per tick, the model terms refreshed at every plant step or once per tick. fill(views) is called once on
+    writeable named views (`Plant`); then the buffers are frozen."""
+
+    def __init__(self, n: int, fill, *, log_every: int, want_lambda: bool, ctrl: bool, spt: int, every_step: bool):
+        probe = np.zeros(_PROBE, np.int64)
+        probe[I_N] = n
+        size_w, size_i = _model_size(np.zeros(_PROBE), probe)
+        self.n = n
+        self.W = np.zeros(size_w)
+        self.I = np.zeros(size_i, np.int64)
+        self.I[:N_I] = n, log_every, want_lambda, ctrl, spt, every_step
+        fill(_model_views(self.W, self.I))
+        self.W.flags.writeable = False
+        self.I.flags.writeable = False
+
+    def views(self) -> Plant:
+        """Read-only named views of the model."""
+        return _model_views(self.W, self.I)
+
+
+class PlantData:
+    """One run's state and work (`Data`), its log and tick buffers, for a model of n joints.
+    log: (rows, columns) plant log; refs (2, ticks, n): the compiled tracker's references (q, q');
+    imposed (2, steps per tick, n): the tick's prescribed motion (q, q'); q_enc_log (ticks, n)."""
+
+    def __init__(self, model: PlantModel, log, refs, q_enc_log):
+        n = model.n
+        size_w, size_i = _data_size(np.zeros(_PROBE), np.zeros(_PROBE, np.int64), n)
+        self.n = n
+        self.W = np.zeros(size_w)
+        self.I = np.zeros(size_i, np.int64)
+        self.log = log
+        self.refs = refs
+        self.q_enc_log = q_enc_log
+        self.imposed = np.zeros((2, int(model.I[I_SPT]), n))
+
+    def views(self) -> Data:
+        return _data_views(self.W, self.I, self.n)
+
+
+# --- the stages of a tick ------------------------------------------------------------------------------
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def control_stage(P, D, q_ref, qd_ref):
+    """The compiled tracker (`control.tracker_tick`) on the encoders, with g(q_enc) and M(q_enc) from the
+    controller's own tree (`rigid`); writes the clutch commands and the motor speed command."""
+    n = P.n
+    gravity = P.tp[TP_GRAVITY] != 0.0
+    scaled = P.tp[TP_SCALED] != 0.0
+    if gravity or scaled:
+        rigid.kinematics(P.cchain, D.cw, D.q_enc, n, False)
+        if gravity:
+            rigid.bias(P.cchain, D.cw, D.q_enc, n, False, D.g_c)
+        if scaled:
+            rigid.mass_matrix(P.cchain, D.cw, n, D.Mc)
+    tracker_tick(P.tp, P.tpj, D.ts, D.q_enc, q_ref, qd_ref, D.g_c, D.Mc, D.i_cmd, D.tw)
+    D.w_ref[0] = P.tp[TP_MOTOR]
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def dynamics_stage(P, D):
+    """The model terms held until the next refresh: M(q) and the bias h = C q' + g (`rigid`, RNEA and
+    CRBA), the tool point and its Jacobian for the contact, M^-1 of the free joints, lambda_max(M)."""
+    n = P.n
+    contact_on = P.kp[KP_ON] != 0.0
+    rigid.kinematics(P.chain, D.cw, D.q, n, contact_on)
+    if contact_on:
+        rigid.tool_point(P.chain, D.cw, n, D.p0, D.jac)
+    rigid.bias(P.chain, D.cw, D.v, n, True, D.h)
+    rigid.mass_matrix(P.chain, D.cw, n, D.M)
+    free_inverse(D.M, P.jp, P.mp, n, D.minv, D.idx, D.low, D.col)
+    D.st[ST_LAMBDA] = _lambda_max(D.M, P.jp, n, D.low) if P.want_lambda else 0.0  # low: free after free_inverse
     for k in range(n):
-        q0[k] = q[k]
-    if mp[MP_SOURCE] != 0.0:
-        st[ST_OMEGA] = w_ref
-    steps = int(mp[MP_STEPS])
-    I[I_ROW] = arm_steps(n, q, v, st, mp, jp, cx, cp, cs, gpj, gsj, minv, M, h, tau_ext, jac, p0, q0, kp,
-                         u_in, i_cmd, w_ref, imposed[0, sub_step:], imposed[1, sub_step:], acc, lam_warm, f, a, stuck, A,
-                         b, lo, hi, lam, mw, jk, beta, kb, tmfix, free, kd, lcp_f, lcp_i, steps, log, I[I_ROW],
-                         I[I_LOG_EVERY], I[I_STEP0], lam_max)
-    I[I_STEP0] += steps
+        D.q0[k] = D.q[k]
+    if P.mp[MP_SOURCE] != 0.0:
+        D.st[ST_OMEGA] = D.w_ref[0]
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def motor_stage(P, D, omega, dt):
+    """T_m of every clutch (its coil/field/fluid chain, `sim.kernels.field_chain_step`, or held fixed) and
+    the drive: PI speed loop clamped to the torque limit, conditional integration (anti-windup)."""
+    nc = 2 * P.n
+    for c in range(nc):
+        if P.tmfix[c] >= 0.0:
+            D.cs[c, CS_TM] = P.tmfix[c]
+        else:
+            field_chain_step(P.cp, D.cs, c, D.i_cmd[c], dt, None, None)
+    st = D.st
+    if P.mp[MP_SOURCE] == 0.0:
+        err = D.w_ref[0] - omega
+        tau = P.mp[MP_KP] * err + st[ST_INTEG]
+        lim = P.mp[MP_TLIM]
+        if tau > lim:
+            tau = lim
+        elif tau < -lim:
+            tau = -lim
+        else:
+            st[ST_INTEG] += P.mp[MP_KI] * err * dt
+        st[ST_TAU] = tau
+    else:
+        st[ST_TAU] = 0.0
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def imposed_stage(P, D, q_imp, v_imp, omega, dt):
+    """Locked and prescribed joints: the imposed motion and the kinematic clutch law (backlash included,
+    `sim.kernels.kinematic_clutch_torque`); the reaction still loads the motor."""
+    for k in range(P.n):
+        if P.free[k] != 0:
+            continue
+        if P.jp[k, JP_MODE] == J_PRESCRIBED:
+            D.q[k] = q_imp[k]
+            D.v[k] = v_imp[k]
+        else:
+            D.v[k] = 0.0
+        for c in (2 * k, 2 * k + 1):
+            D.gsj[k, GS_QIN] = abs(P.beta[c]) * omega + D.u_in[c]
+            kinematic_clutch_torque(P.gpj[k], D.gsj[k], P.cp, D.cs, c, D.v[k], dt)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def slip_modes(P, D, omega):
+    """Held input speeds may have jumped at the tick: modes follow the slip's sign; at exactly zero slip
+    the clutch is a candidate for the stuck set and the LCP decides."""
+    for c in range(2 * P.n):
+        k = P.jk[c]
+        if P.free[k] == 0:
+            continue
+        s = P.beta[c] * omega + D.u_in[c] - D.v[k]
+        D.cs[c, CS_MODE] = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def forces_stage(P, D, omega, contact_on):
+    """Generalized forces f of everything but the stuck clutches (slipping clutches' T_c, the contact
+    spring, damping, bias, drive) and the unconstrained accelerations a = M^-1 f; returns (the stuck
+    count m in D.stuck[:m], the contact force)."""
+    n = P.n
+    kp = P.kp
+    fc = _contact_force(D.q, D.q0, D.p0, D.jac, kp, D.st, n) if contact_on else 0.0
+    D.st[ST_FC] = fc
+    f = D.f
     for k in range(n):
-        q_enc[k] = np.floor(q[k] / enc_res[k] + 0.5) * enc_res[k]
+        f[k] = D.tau_ext[k] - D.h[k] - P.kd[k] * D.v[k]
+        if contact_on:
+            for r in range(3):
+                f[k] -= D.jac[r, k] * kp[KP_N0 + r] * fc
+    f[n] = D.st[ST_TAU] - P.mp[MP_B] * omega
+    m = 0
+    for c in range(2 * n):
+        k = P.jk[c]
+        if P.free[k] == 0:
+            f[n] -= P.beta[c] * D.cs[c, CS_TORQUE]
+            continue
+        if D.cs[c, CS_MODE] == 0.0:
+            D.stuck[m] = c
+            m += 1
+            continue
+        s = P.beta[c] * omega + D.u_in[c] - D.v[k]
+        torque = D.cs[c, CS_MODE] * D.cs[c, CS_TM] + P.kb[c] * s
+        D.cs[c, CS_TORQUE] = torque
+        f[k] += torque
+        f[n] -= P.beta[c] * torque
+    nx = n + 1
+    for i in range(nx):
+        acc_i = 0.0
+        for j in range(nx):
+            acc_i += D.minv[i, j] * f[j]
+        D.a[i] = acc_i
+    return m, fc
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def stuck_set_stage(P, D, m):
+    """The stuck clutches' torques lam from the box LCP on the Delassus matrix (`lcp`), a -= M^-1 W lam,
+    and the clutches at a bound whose slip then accelerates away break loose."""
+    n = P.n
+    nx = n + 1
+    minv, mw, a, st, cs = D.minv, D.mw, D.a, D.st, D.cs
+    for i in range(m):
+        c = D.stuck[i]
+        k = P.jk[c]
+        for r in range(nx):  # M^-1 w_c, w_c = -e_k + b_c e_mot
+            mw[r, i] = -minv[r, k] + P.beta[c] * minv[r, n]
+    for i in range(m):
+        ci = D.stuck[i]
+        ki = P.jk[ci]
+        D.b[i] = -a[ki] + P.beta[ci] * a[n]
+        for j in range(m):
+            D.A[i, j] = -mw[ki, j] + P.beta[ci] * mw[n, j]
+        D.lo[i] = -cs[ci, CS_TM]
+        D.hi[i] = cs[ci, CS_TM]
+        D.lam[i] = min(max(D.lam_warm[ci], D.lo[i]), D.hi[i])
+    res, capped = solve_box_lcp(D.A, D.b, D.lo, D.hi, D.lam, m, D.lcp_f, D.lcp_i)
+    st[ST_SOLVES] += 1.0
+    if capped:
+        st[ST_CAPHITS] += 1.0
+    if res > st[ST_RES]:
+        st[ST_RES] = res
+    for i in range(m):
+        for r in range(nx):
+            a[r] -= mw[r, i] * D.lam[i]
+    for i in range(m):
+        c = D.stuck[i]
+        D.lam_warm[c] = D.lam[i]
+        cs[c, CS_TORQUE] = D.lam[i]
+        sdd = -a[P.jk[c]] + P.beta[c] * a[n]
+        if D.lam[i] >= D.hi[i] and sdd > BREAK_TOL:
+            cs[c, CS_MODE] = 1.0
+        elif D.lam[i] <= D.lo[i] and sdd < -BREAK_TOL:
+            cs[c, CS_MODE] = -1.0
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def first_crossing(P, D, omega, remaining):
+    """(time, clutch) of the first slip crossing among the slipping clutches of free joints within
+    `remaining` (clutch -1: none): the accelerations are constant, so each slip is affine in time."""
+    t_hit = remaining
+    c_hit = -1
+    for c in range(2 * P.n):
+        k = P.jk[c]
+        if P.free[k] == 0 or D.cs[c, CS_MODE] == 0.0:
+            continue
+        s = P.beta[c] * omega + D.u_in[c] - D.v[k]
+        sdd = -D.a[k] + P.beta[c] * D.a[P.n]
+        if s * sdd < 0.0:
+            t = -s / sdd
+            if t < t_hit:
+                t_hit = t
+                c_hit = c
+    return t_hit, c_hit
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def disturbance_stage(P, D, fc, contact_on):
+    """Each free joint's disturbance as Prop. 1 sees it (everything but its own inertia, damping and
+    pair), its excess over the pair's T_m+ + T_m- kept as the maximum since the last log row."""
+    n = P.n
+    for k in range(n):
+        if P.free[k] == 0:
+            continue
+        delta = D.tau_ext[k] - D.h[k]
+        if contact_on:
+            for r in range(3):
+                delta -= D.jac[r, k] * P.kp[KP_N0 + r] * fc
+        for j in range(n):
+            if j != k:
+                delta -= D.M[k, j] * D.a[j]
+        ex = abs(delta) - D.cs[2 * k, CS_TM] - D.cs[2 * k + 1, CS_TM]
+        if ex > D.acc[k, ACC_EXCESS]:
+            D.acc[k, ACC_EXCESS] = ex
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def integrate_stage(P, D, omega, t, fc, contact_on):
+    """Exact integration over t under the constant accelerations (free joints, motor, the body region's
+    mass on its spring); keeps the input speeds' maximum. Returns the motor speed."""
+    n = P.n
+    w0 = abs(omega)
+    for k in range(n):
+        if P.free[k] != 0:
+            D.q[k] += D.v[k] * t + 0.5 * D.a[k] * t * t
+            D.v[k] += D.a[k] * t
+    omega += D.a[n] * t
+    w1 = abs(omega)
+    for k in range(n):
+        vin = max(w0, w1) * abs(P.beta[2 * k]) + max(abs(D.u_in[2 * k]), abs(D.u_in[2 * k + 1]))
+        if vin > D.acc[k, ACC_VIN]:
+            D.acc[k, ACC_VIN] = vin
+    if contact_on:
+        ah = fc / P.kp[KP_MH]
+        D.st[ST_XH] += D.st[ST_VH] * t + 0.5 * ah * t * t
+        D.st[ST_VH] += ah * t
+    return omega
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def plant_step(P, D, q_imp, v_imp, all_free, contact_on):
+    """One plant step of mp[MP_DT]: motor and fields, imposed joints, then event-split intervals
+    (forces, stuck set, first crossing, disturbance, integration) until the step is covered."""
+    n = P.n
+    dt = P.mp[MP_DT]
+    st = D.st
+    omega = st[ST_OMEGA]
+    motor_stage(P, D, omega, dt)
+    if not all_free:
+        imposed_stage(P, D, q_imp, v_imp, omega, dt)
+    slip_modes(P, D, omega)
+    remaining = dt
+    events = 0
+    while remaining > 0.0:
+        m, fc = forces_stage(P, D, omega, contact_on)
+        if m > 0:
+            stuck_set_stage(P, D, m)
+        t_hit, c_hit = first_crossing(P, D, omega, remaining)
+        disturbance_stage(P, D, fc, contact_on)
+        omega = integrate_stage(P, D, omega, t_hit, fc, contact_on)
+        remaining -= t_hit
+        if c_hit >= 0:
+            D.cs[c_hit, CS_MODE] = 0.0
+            D.v[P.jk[c_hit]] = P.beta[c_hit] * omega + D.u_in[c_hit]  # exactly at the crossing
+            events += 1
+            if events >= MAX_EVENTS and remaining > 0.0:
+                # event budget spent (chattering at zero net torque): finish with the current accelerations
+                for kk in range(n):
+                    if P.free[kk] != 0:
+                        D.q[kk] += D.v[kk] * remaining + 0.5 * D.a[kk] * remaining * remaining
+                        D.v[kk] += D.a[kk] * remaining
+                omega += D.a[n] * remaining
+                st[ST_EXHAUSTED] += 1.0
+                remaining = 0.0
+    # stuck clutches stay exactly at zero slip (removes rounding drift); slipping ones' torque at the end
+    for c in range(2 * n):
+        k = P.jk[c]
+        if P.free[k] != 0 and D.cs[c, CS_MODE] == 0.0:
+            D.v[k] = P.beta[c] * omega + D.u_in[c]
+    for c in range(2 * n):
+        k = P.jk[c]
+        if P.free[k] != 0 and D.cs[c, CS_MODE] != 0.0:
+            D.cs[c, CS_TORQUE] = D.cs[c, CS_MODE] * D.cs[c, CS_TM] + P.kb[c] * (P.beta[c] * omega + D.u_in[c] - D.v[k])
+    st[ST_OMEGA] = omega
+    st[ST_T] += dt
+    if contact_on:
+        fc = _contact_force(D.q, D.q0, D.p0, D.jac, P.kp, st, n)
+        st[ST_FMAX] = max(st[ST_FMAX], fc)
+        st[ST_FC] = fc
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def log_stage(P, D, log):
+    """A log row every log_every-th plant step (while rows are left)."""
+    row = D.hdr[D_ROW]
+    if D.hdr[D_STEP0] % P.log_every == 0 and row < log.shape[0]:
+        _log_row(P.n, D.q, D.v, D.st, D.cs, D.M, D.acc, D.st[ST_LAMBDA], log, row)
+        D.hdr[D_ROW] = row + 1
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def encoder_stage(P, D, tick, q_enc_log):
+    for k in range(P.n):
+        D.q_enc[k] = np.floor(D.q[k] / P.enc_res[k] + 0.5) * P.enc_res[k]
         if tick + 1 < q_enc_log.shape[0]:
-            q_enc_log[tick + 1, k] = q_enc[k]
+            q_enc_log[tick + 1, k] = D.q_enc[k]
+
+
+# no reference counting in the ticks (_nrt=False): the atomic increments and decrements on every view of
+# the inlined stages cost more than the arithmetic; nothing here allocates
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
+def run_ticks(Wm, Im, Wd, Id, ticks, log, refs, imposed, q_enc_log):
+    """`ticks` controller ticks of the model (Wm, Im) on the data (Wd, Id) from its plant step hdr[D_STEP0]
+    on: per tick the compiled tracker (if the model has one; a Python controller writes i_cmd, w_ref and
+    u_in between calls), the dynamics (once per tick, or at every plant step for `every_step`), the plant
+    steps with their log rows, the encoders. imposed (2, steps per tick, n): this tick's prescribed motion
+    (so a run with prescribed joints advances one tick per call)."""
+    P, _, _ = _model_layout(Wm, Im)
+    D, _, _ = _data_layout(Wd, Id, P.n)
+    n = P.n
+    spt = P.spt
+    contact_on = P.kp[KP_ON] != 0.0
+    all_free = True
+    for k in range(n):
+        all_free = all_free and P.free[k] != 0
+    for _ in range(ticks):
+        tick = D.hdr[D_STEP0] // spt
+        if P.ctrl:
+            control_stage(P, D, refs[0, tick], refs[1, tick])
+        for step in range(spt):
+            if step == 0 or P.every_step:
+                dynamics_stage(P, D)
+            plant_step(P, D, imposed[0, step], imposed[1, step], all_free, contact_on)
+            D.hdr[D_STEP0] += 1
+            log_stage(P, D, log)
+        encoder_stage(P, D, tick, q_enc_log)
+
+
+def advance(model: PlantModel, data: PlantData, ticks: int) -> None:
+    """Run `ticks` controller ticks of `model` on `data` (re-entrant: the model is only read)."""
+    run_ticks(model.W, model.I, data.W, data.I, ticks, data.log, data.refs, data.imposed, data.q_enc_log)

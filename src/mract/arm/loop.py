@@ -1,7 +1,9 @@
-"""The arm loop: Pinocchio refresh and controller once per tick, the compiled plant steps in between.
+"""The arm loop: a kernel model and data workspace per run (`arm.kernel`), the controller once per tick.
 
 Per controller tick: M(q) and the bias C(q, q') q' + g(q) (and, with a contact, the tool Jacobian)
-are computed once from the state at the tick's start and held over its plant steps; the controller
+are computed once from the state at the tick's start, in the kernel (`arm.rigid`, on the tree read from
+the Pinocchio model), and held over its plant steps. A `JointTracker` runs compiled in the kernel, so a
+run without Python callbacks is one kernel call; any other controller is called from here per tick. The controller
 reads only the sensors (17-bit encoders, the motor's speed) and returns clutch currents, the motor
 speed command and (for the geared comparison) joint speed commands. `refresh_every_step=True`
 re-evaluates the model at every plant step instead (the reference the benchmark measures the
@@ -17,7 +19,8 @@ from typing import Callable
 import numpy as np
 
 from mract.arm import kernel as K
-from mract.arm.control import TP_GRAVITY, TP_MOTOR, TP_SCALED, JointTracker
+from mract.arm import rigid
+from mract.arm.control import TP_MOTOR, JointTracker
 from mract.arm.model import RPM, ArmModel
 from mract.errors import InputError
 from mract.sim import layout as L
@@ -74,6 +77,111 @@ def _vector(value, t, n, name):
     return out
 
 
+def plant_model(model: ArmModel, controller=None, *, modes=None, motor_source: bool = False,
+                contact: Contact | None = None, geared: bool = False, log_every: int = 1, want_lambda: bool = False,
+                refresh_every_step: bool = False, clutch_tm_Nm=None) -> K.PlantModel:
+    """The immutable kernel model of one setup (see `simulate_arm` for the options): the arm's tree from
+    its Pinocchio model, the controller's own tree and gains if `controller` is a `JointTracker`."""
+    if log_every < 1:
+        raise InputError("log_every", log_every, "an integer >= 1")
+    n = model.n
+    cfg = model.cfg
+    modes = ["free"] * n if modes is None else list(modes)
+    if len(modes) != n or any(m not in MODES for m in modes):
+        raise InputError("modes", modes, f"{n} of " + ", ".join(MODES))
+    if clutch_tm_Nm is not None:
+        tm = np.asarray(clutch_tm_Nm, dtype=float)
+        if tm.shape != (2 * n,) or np.any(tm < 0) or not np.all(np.isfinite(tm)):
+            raise InputError("clutch_tm_Nm", tm.tolist(), f"{2 * n} torques >= 0")
+    compiled = isinstance(controller, JointTracker)
+    plant_chain = rigid.chain_arrays(model.model, model.tool)
+    ctrl_chain = rigid.chain_arrays(controller.model.model, controller.model.tool) if compiled else plant_chain
+
+    def fill(P):
+        mot = cfg.motor
+        mp = P.mp
+        mp[K.MP_J] = mot.rotor_inertia_kg_m2
+        mp[K.MP_B] = mot.damping_Nm_s_per_rad
+        mp[K.MP_TLIM] = mot.torque_limit_Nm
+        mp[K.MP_KP] = mot.speed_kp_Nm_s_per_rad
+        mp[K.MP_KI] = mot.speed_ki_Nm_per_rad
+        mp[K.MP_SOURCE] = 1.0 if motor_source else 0.0
+        mp[K.MP_DT] = model.dt
+        P.jp[:, K.JP_KD] = model.damping
+        P.jp[:, K.JP_MODE] = [MODES[m] for m in modes]
+        P.cp[:] = model.clutch_arrays()[0]
+        cx = P.cx
+        for k in range(n):
+            cx[2 * k] = (k, model.beta[k], -1.0)
+            cx[2 * k + 1] = (k, -model.beta[k], -1.0)
+        if clutch_tm_Nm is not None:
+            cx[:, K.CX_TMFIX] = tm
+        if geared:
+            for k, j in enumerate(cfg.joints):
+                cx[2 * k] = (k, 0.0, j.geared_torque_limit_Nm)
+                cx[2 * k + 1] = (k, 0.0, 0.0)
+                P.cp[2 * k, L.CP_KB] = P.cp[2 * k + 1, L.CP_KB] = 0.0
+        P.gpj[:, L.GP_BACKLASH] = [j.backlash_rad for j in cfg.joints]
+        if contact is not None:
+            P.kp[K.KP_ON] = 1.0
+            P.kp[K.KP_K] = contact.stiffness_N_per_m
+            P.kp[K.KP_MH] = contact.mass_kg
+            P.kp[K.KP_N0:K.KP_N0 + 3] = contact.normal / np.linalg.norm(contact.normal)
+        P.enc_res[:] = 2.0 * math.pi / 2.0 ** np.array([a.sensors.encoder_bits for a in model.actuators], dtype=float)
+        # what holds over the run, as 1-D arrays: cheaper to index than the 2-D tables
+        P.jk[:] = cx[:, K.CX_JOINT].astype(np.int64)
+        P.beta[:] = cx[:, K.CX_BETA]
+        P.kb[:] = P.cp[:, L.CP_KB]
+        P.tmfix[:] = cx[:, K.CX_TMFIX]
+        P.kd[:] = P.jp[:, K.JP_KD]
+        P.free[:] = P.jp[:, K.JP_MODE] == K.J_FREE
+        for ch, arrays in ((P.chain, plant_chain), (P.cchain, ctrl_chain)):
+            for name, value in arrays.items():
+                getattr(ch, name)[...] = value
+        if compiled:
+            P.tp[:], P.tpj[:] = controller.tp, controller.tpj
+
+    return K.PlantModel(n, fill, log_every=log_every, want_lambda=want_lambda, ctrl=compiled,
+                        spt=model.steps_per_tick, every_step=refresh_every_step)
+
+
+def plant_data(model: ArmModel, plant: K.PlantModel, duration_s: float, controller=None, *, q0=None, qd0=None,
+               motor_rpm0: float = 0.0, contact: Contact | None = None) -> K.PlantData:
+    """A fresh data workspace for `plant`: the initial state, the log, the tracker's references."""
+    if not (duration_s > 0 and math.isfinite(duration_s)):
+        raise InputError("duration", duration_s, "a positive number of seconds")
+    n = model.n
+    steps = model.steps_per_tick
+    n_ticks = max(1, int(round(duration_s / (model.dt * steps))))
+    q_init = np.array(model.cfg.test_pose_rad if q0 is None else q0, dtype=float)
+    v_init = np.zeros(n) if qd0 is None else np.array(qd0, dtype=float)
+    if q_init.shape != (n,) or v_init.shape != (n,):
+        raise InputError("q0/qd0", (q_init.shape, v_init.shape), f"{n} joint values each")
+    log_every = int(plant.I[K.I_LOG_EVERY])
+    log = np.zeros(((n_ticks * steps) // log_every, len(log_columns(n))))
+    tick_t = np.arange(n_ticks) * model.dt * steps
+    compiled = isinstance(controller, JointTracker)
+    refs = np.stack(controller.references(tick_t)) if compiled else np.zeros((2, 1, n))
+    data = K.PlantData(plant, log, refs, np.zeros((n_ticks, n)))
+    data.tick_t = tick_t
+    P, D = plant.views(), data.views()
+    D.q[:], D.v[:] = q_init, v_init
+    D.st[K.ST_OMEGA] = motor_rpm0 * RPM
+    D.cs[:] = model.clutch_arrays()[1]
+    for c in range(2 * n):
+        s = P.cx[c, K.CX_BETA] * D.st[K.ST_OMEGA] - D.v[int(P.cx[c, K.CX_JOINT])]
+        D.cs[c, L.CS_MODE] = float(np.sign(s))
+    if contact is not None:
+        D.st[K.ST_XH] = contact.offset_m
+    D.acc[:, K.ACC_EXCESS] = K.EXCESS_NONE
+    D.q_enc[:] = np.floor(D.q / P.enc_res + 0.5) * P.enc_res
+    data.q_enc_log[0] = D.q_enc
+    if compiled:
+        D.ts[:] = controller.ts
+        D.w_ref[0] = P.tp[TP_MOTOR]
+    return data
+
+
 def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0=None, modes=None,
                  motion: Callable | None = None, tau_ext: Callable | None = None, motor_source: bool = False,
                  motor_rpm0: float = 0.0, contact: Contact | None = None, geared: bool = False,
@@ -87,126 +195,49 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
     speed source (its speed set each tick) instead of a body with a PI drive. geared: every joint is a
     stiff geared servo (torque limit `geared_torque_limit_Nm`, speed command u_in) and no clutch is used.
     clutch_tm_Nm: hold each clutch's T_m at these values [2n] instead of running the field chain.
+    refresh_every_step: re-evaluate M, h and the contact kinematics at every plant step instead of once
+    per tick (the reference the benchmark measures the per-tick refresh against).
     """
     if not (duration_s > 0 and math.isfinite(duration_s)):
         raise InputError("duration", duration_s, "a positive number of seconds")
-    if log_every < 1:
-        raise InputError("log_every", log_every, "an integer >= 1")
     n = model.n
-    cfg = model.cfg
-    modes = ["free"] * n if modes is None else list(modes)
-    if len(modes) != n or any(m not in MODES for m in modes):
-        raise InputError("modes", modes, f"{n} of " + ", ".join(MODES))
-    if "prescribed" in modes and motion is None:
+    if modes is not None and "prescribed" in list(modes) and motion is None:
         raise InputError("motion", None, "an imposed motion f(t) -> (q, qd) for prescribed joints")
+    plant = plant_model(model, controller, modes=modes, motor_source=motor_source, contact=contact, geared=geared,
+                        log_every=log_every, want_lambda=want_lambda, refresh_every_step=refresh_every_step,
+                        clutch_tm_Nm=clutch_tm_Nm)
+    data = plant_data(model, plant, duration_s, controller, q0=q0, qd0=qd0, motor_rpm0=motor_rpm0, contact=contact)
+    D = data.views()
     steps = model.steps_per_tick
     dt = model.dt
-    n_ticks = max(1, int(round(duration_s / (dt * steps))))
-    n_steps = n_ticks * steps
-
-    q_init = np.array(cfg.test_pose_rad if q0 is None else q0, dtype=float)
-    v_init = np.zeros(n) if qd0 is None else np.array(qd0, dtype=float)
-    if q_init.shape != (n,) or v_init.shape != (n,):
-        raise InputError("q0/qd0", (q_init.shape, v_init.shape), f"{n} joint values each")
-    W, ints = K.workspace(n)
-    (q, v, st, mp, jp, cx, cp, cs, gpj, gsj, text, jac, p0, kp, u_in, i_cmd, w_ref, acc, lam_warm, _,
-     tp, tpj, ts, q_enc, enc_res) = K.workspace_views(W, ints)
-    g_c = np.zeros(n)
-    Mc = np.zeros((n, n))
-    q[:], v[:] = q_init, v_init
-    st[K.ST_OMEGA] = motor_rpm0 * RPM
-    mot = cfg.motor
-    mp[K.MP_J] = mot.rotor_inertia_kg_m2
-    mp[K.MP_B] = mot.damping_Nm_s_per_rad
-    mp[K.MP_TLIM] = mot.torque_limit_Nm
-    mp[K.MP_KP] = mot.speed_kp_Nm_s_per_rad
-    mp[K.MP_KI] = mot.speed_ki_Nm_per_rad
-    mp[K.MP_SOURCE] = 1.0 if motor_source else 0.0
-    mp[K.MP_DT] = dt
-    mp[K.MP_STEPS] = 1 if refresh_every_step else steps
-    jp[:, K.JP_KD] = model.damping
-    jp[:, K.JP_MODE] = [MODES[m] for m in modes]
-    cp[:], cs[:] = model.clutch_arrays()
-    for k in range(n):
-        cx[2 * k] = (k, model.beta[k], -1.0)
-        cx[2 * k + 1] = (k, -model.beta[k], -1.0)
-    if clutch_tm_Nm is not None:
-        tm = np.asarray(clutch_tm_Nm, dtype=float)
-        if tm.shape != (2 * n,) or np.any(tm < 0) or not np.all(np.isfinite(tm)):
-            raise InputError("clutch_tm_Nm", tm.tolist(), f"{2 * n} torques >= 0")
-        cx[:, K.CX_TMFIX] = tm
-    if geared:
-        for k, j in enumerate(cfg.joints):
-            cx[2 * k] = (k, 0.0, j.geared_torque_limit_Nm)
-            cx[2 * k + 1] = (k, 0.0, 0.0)
-            cp[2 * k, L.CP_KB] = cp[2 * k + 1, L.CP_KB] = 0.0
-    gpj[:, L.GP_BACKLASH] = [j.backlash_rad for j in cfg.joints]
-    for c in range(2 * n):
-        s = cx[c, K.CX_BETA] * st[K.ST_OMEGA] - v[int(cx[c, K.CX_JOINT])]
-        cs[c, L.CS_MODE] = float(np.sign(s))
-    if contact is not None:
-        kp[K.KP_ON] = 1.0
-        kp[K.KP_K] = contact.stiffness_N_per_m
-        kp[K.KP_MH] = contact.mass_kg
-        kp[K.KP_N0:K.KP_N0 + 3] = contact.normal / np.linalg.norm(contact.normal)
-        st[K.ST_XH] = contact.offset_m
-    acc[:, K.ACC_EXCESS] = K.EXCESS_NONE
-    n_rows = n_steps // log_every
-    log = np.zeros((n_rows, len(log_columns(n))))
-    enc_res[:] = 2.0 * math.pi / 2.0 ** np.array([a.sensors.encoder_bits for a in model.actuators], dtype=float)
-    tick_t = np.arange(n_ticks) * dt * steps
-    q_enc_log = np.zeros((n_ticks, n))
-    q_enc[:] = np.floor(q / enc_res + 0.5) * enc_res
+    tick_t = data.tick_t
+    n_ticks = len(tick_t)
     t_plant = np.arange(steps) * dt
-    imposed = np.zeros((2, steps, n))  # q, q' of prescribed joints at the tick's plant steps
-    prescribed = [k for k, m in enumerate(modes) if m == "prescribed"]
+    prescribed = [k for k, m in enumerate(modes or []) if m == "prescribed"]
     compiled = isinstance(controller, JointTracker)
-    if compiled:
-        refs = np.stack(controller.references(tick_t))
-        tp[:], tpj[:], ts[:] = controller.tp, controller.tpj, controller.ts
-        cm, cd = controller.model.model, controller.model.data
-        w_ref[0] = tp[TP_MOTOR]
+    if compiled and tau_ext is None and not prescribed:
+        K.advance(plant, data, n_ticks)  # nothing to ask Python for: the whole run in one call
     else:
-        refs = np.zeros((2, n_ticks, n))
-    gravity_needed = compiled and tp[TP_GRAVITY] != 0.0
-    scaled = compiled and tp[TP_SCALED] != 0.0
-    pin, pm, pd = model.pin, model.model, model.data
-    crba, nle, gravity = pin.crba, pin.nonLinearEffects, pin.computeGeneralizedGravity
-    sub_ticks = steps if refresh_every_step else 1
-    q_enc_log[0] = q_enc
-    ints[K.I_LOG_EVERY], ints[K.I_LAMBDA], ints[K.I_CTRL], ints[K.I_SPT] = log_every, want_lambda, compiled, steps
-    run_tick = K.run_tick
-    for tick in range(n_ticks):
-        if compiled:
-            if gravity_needed:
-                g_c = gravity(cm, cd, q_enc)
-            if scaled:
-                Mc = crba(cm, cd, q_enc)  # upper triangle, as the tracker reads it
-        else:
-            i_cmd[:], w_ref[0], u_in[:] = controller.tick(tick_t[tick], q_enc.copy(), st[K.ST_OMEGA])
-        if tau_ext is not None:
-            text[:] = _vector(tau_ext, tick_t[tick], n, "tau_ext")
-        if prescribed:
-            qm, vm = motion(tick_t[tick] + (t_plant + dt))
-            imposed[0][:, prescribed] = np.asarray(qm)[:, prescribed]
-            imposed[1][:, prescribed] = np.asarray(vm)[:, prescribed]
-        for _ in range(sub_ticks):
-            M = crba(pm, pd, q)  # upper triangle; the kernel mirrors it
-            h = nle(pm, pd, q, v)
-            if contact is not None:
-                jac[:] = pin.computeFrameJacobian(pm, pd, q, model.tool, pin.LOCAL_WORLD_ALIGNED)[:3]
-                pin.updateFramePlacements(pm, pd)
-                p0[:] = pd.oMf[model.tool].translation
-            run_tick(W, ints, M, h, g_c, Mc, log, imposed, refs, q_enc_log)
+        for tick in range(n_ticks):
+            if not compiled:
+                D.i_cmd[:], D.w_ref[0], D.u_in[:] = controller.tick(tick_t[tick], D.q_enc.copy(), D.st[K.ST_OMEGA])
+            if tau_ext is not None:
+                D.tau_ext[:] = _vector(tau_ext, tick_t[tick], n, "tau_ext")
+            if prescribed:
+                qm, vm = motion(tick_t[tick] + (t_plant + dt))
+                data.imposed[0][:, prescribed] = np.asarray(qm)[:, prescribed]
+                data.imposed[1][:, prescribed] = np.asarray(vm)[:, prescribed]
+            K.advance(plant, data, 1)
     if compiled:
-        controller.ts[:] = ts
-    row = ints[K.I_ROW]
-    cols = log_columns(n)
-    out = {name: log[:row, i] for i, name in enumerate(cols)}
+        controller.ts[:] = D.ts
+    st = D.st
+    row = int(data.I[K.D_ROW])
+    out = {name: data.log[:row, i] for i, name in enumerate(log_columns(n))}
+    k_contact = plant.views().kp[K.KP_K]
     stats = {"complementarity_residual_max": float(st[K.ST_RES]), "lcp_solves": int(st[K.ST_SOLVES]),
              "event_budget_exhausted_steps": int(st[K.ST_EXHAUSTED]),
              "lcp_cap_hits": int(st[K.ST_CAPHITS]),
              "contact_force_max_N": float(st[K.ST_FMAX]),
              # ISO/TS 15066 A.3: the energy the body region absorbs at the peak force, F^2 / (2 k)
-             "contact_energy_max_J": float(st[K.ST_FMAX] ** 2 / (2.0 * kp[K.KP_K])) if contact is not None else 0.0}
-    return ArmResult(model, dt * log_every, out, tick_t, q_enc_log, stats)
+             "contact_energy_max_J": float(st[K.ST_FMAX] ** 2 / (2.0 * k_contact)) if contact is not None else 0.0}
+    return ArmResult(model, dt * log_every, out, tick_t, data.q_enc_log, stats)
