@@ -221,168 +221,136 @@ def _lambda_max(M, jp, n, work):
 # and every work array of one run. Each lives in one float64 buffer and one int64 buffer, because numba's
 # dispatcher type-checks every argument (about 120 ns per array): the entry point takes the four buffers
 # and builds the named views (`Plant`, `Data`) inside the compiled code, where they cost nothing.
-# `_model_layout` and `_data_layout` are the one definition of each layout.
 
-Plant = namedtuple("Plant", "n log_every want_lambda ctrl spt every_step mp jp cx cp gpj kp enc_res jk beta kb "
-                            "tmfix kd free chain cchain tp tpj")
-Data = namedtuple("Data", "hdr q v st cs gsj tau_ext u_in i_cmd w_ref acc lam_warm M h minv jac p0 q0 g_c Mc ts "
-                          "q_enc f a A b lo hi lam mw low col tw lcp_f cw stuck idx lcp_i")
-# model ints I[*]
+# Each layout is one spec, (field, buffer "f" (float64) or "i" (int64), shape in n and nc = 2 n), read by
+# two interpreters: `_layout_source` writes the compiled reader (`_model_layout`, `_data_layout`, run once
+# per kernel call) and `_numpy_views` builds the same views in Python (filling a model, reading a run).
+# A field "chain:NAME" / "cw:NAME" is a nested `rigid.Chain` / `rigid.ChainWork` of that layout.
+CHAIN_SPEC = (("parent", "i", "n"), ("axis", "f", "n, 3"), ("rot", "f", "n, 3, 3"), ("trans", "f", "n, 3"),
+              ("mass", "f", "n"), ("hcom", "f", "n, 3"), ("inertia", "f", "n, 3, 3"), ("armature", "f", "n"),
+              ("gravity", "f", "3"), ("tool_rot", "f", "3, 3"), ("tool_trans", "f", "3"), ("tool_joint", "i", "1"))
+CHAIN_WORK_SPEC = (("rl", "f", "n, 3, 3"), ("orot", "f", "n, 3, 3"), ("opos", "f", "n, 3"), ("w", "f", "n, 3"),
+                   ("v", "f", "n, 3"), ("aw", "f", "n, 3"), ("av", "f", "n, 3"), ("fn", "f", "n, 3"),
+                   ("ff", "f", "n, 3"))
+# model ints I[*] ahead of the spec's int fields: joints, log every, log lambda_max, compiled tracker on,
+# plant steps per tick, refresh every plant step
 I_N, I_LOG_EVERY, I_LAMBDA, I_CTRL, I_SPT, I_EVERY_STEP = range(6)
 N_I = 6
+MODEL_SPEC = (
+    ("mp", "f", "N_MP"), ("jp", "f", "n, N_JP"), ("cx", "f", "nc, N_CX"), ("cp", "f", "nc, N_CP"),
+    ("gpj", "f", "n, N_GP"), ("kp", "f", "N_KP"), ("enc_res", "f", "n"),
+    # what holds over the run as 1-D arrays (cheaper to index than the 2-D tables): each clutch's joint,
+    # signed ratio, k_b, fixed T_m (< 0: its field chain); each joint's damping and free flag
+    ("jk", "i", "nc"), ("beta", "f", "nc"), ("kb", "f", "nc"), ("tmfix", "f", "nc"), ("kd", "f", "n"),
+    ("free", "i", "n"),
+    ("chain:chain", "", ""), ("chain:cchain", "", ""),  # the plant's tree and the controller's own
+    ("tp", "f", "N_TP"), ("tpj", "f", "n, N_TPJ"))
 # data ints hdr[*]: next log row, next plant step
 D_ROW, D_STEP0 = 0, 1
 N_D = 2
 ST_LAMBDA = N_ST  # lambda_max(M) of the last refresh (logged)
 N_STD = N_ST + 1
+DATA_SPEC = (
+    ("hdr", "i", "N_D"),
+    # state
+    ("q", "f", "n"), ("v", "f", "n"), ("st", "f", "N_STD"), ("cs", "f", "nc, N_CS"), ("gsj", "f", "n, N_GS"),
+    ("acc", "f", "n, 2"), ("lam_warm", "f", "nc"), ("ts", "f", "N_TS, n"), ("q_enc", "f", "n"),
+    # the controller's outputs and the external torque, held over a tick
+    ("tau_ext", "f", "n"), ("u_in", "f", "nc"), ("i_cmd", "f", "nc"), ("w_ref", "f", "1"),
+    # the model terms of the last refresh: plant M, h, M^-1, tool point and Jacobian at q0; controller g, M
+    ("M", "f", "n, n"), ("h", "f", "n"), ("minv", "f", "n + 1, n + 1"), ("jac", "f", "3, n"), ("p0", "f", "3"),
+    ("q0", "f", "n"), ("g_c", "f", "n"), ("Mc", "f", "n, n"),
+    # work
+    ("f", "f", "n + 1"), ("a", "f", "n + 1"), ("A", "f", "nc, nc"), ("b", "f", "nc"), ("lo", "f", "nc"),
+    ("hi", "f", "nc"), ("lam", "f", "nc"), ("mw", "f", "n + 1, nc"), ("low", "f", "n, n"), ("col", "f", "n"),
+    ("tw", "f", "3, n"), ("lcp_f", "f", "nc + 3, nc"), ("stuck", "i", "nc"), ("idx", "i", "n"),
+    ("lcp_i", "i", "4, nc"), ("cw:cw", "", ""))
+PLANT_SCALARS = ("n", "log_every", "want_lambda", "ctrl", "spt", "every_step")
+_NESTED = {"chain": (rigid.Chain, CHAIN_SPEC), "cw": (rigid.ChainWork, CHAIN_WORK_SPEC)}
 
 
-@njit(cache=True, inline="always")
-def _take(W, o, size):
-    return W[o:o + size], o + size
+def _flat(spec):
+    """(name, buffer, shape) of every array of a spec, nested layouts expanded in place."""
+    for name, buf, shape in spec:
+        if ":" in name:
+            kind, _ = name.split(":")
+            yield from _flat(_NESTED[kind][1])
+        else:
+            yield name, buf, shape
 
 
-@njit(cache=True, inline="always")
-def _chain_layout(W, I, o, oi, n):
-    axis, o = _take(W, o, 3 * n)
-    rot, o = _take(W, o, 9 * n)
-    trans, o = _take(W, o, 3 * n)
-    mass, o = _take(W, o, n)
-    hcom, o = _take(W, o, 3 * n)
-    inertia, o = _take(W, o, 9 * n)
-    armature, o = _take(W, o, n)
-    gravity, o = _take(W, o, 3)
-    tool_rot, o = _take(W, o, 9)
-    tool_trans, o = _take(W, o, 3)
-    parent, oi = _take(I, oi, n)
-    tool_joint, oi = _take(I, oi, 1)
-    ch = rigid.Chain(parent, axis.reshape((n, 3)), rot.reshape((n, 3, 3)), trans.reshape((n, 3)), mass,
-                     hcom.reshape((n, 3)), inertia.reshape((n, 3, 3)), armature, gravity, tool_rot.reshape((3, 3)),
-                     tool_trans, tool_joint)
-    return ch, o, oi
+def _names(spec):
+    return [name.split(":")[-1] for name, _, _ in spec]
 
 
-@njit(cache=True, inline="always")
-def _model_layout(W, I):
-    n = I[I_N]
-    nc = 2 * n
-    o = 0
-    mp, o = _take(W, o, N_MP)
-    jp, o = _take(W, o, n * N_JP)
-    cx, o = _take(W, o, nc * N_CX)
-    cp, o = _take(W, o, nc * N_CP)
-    gpj, o = _take(W, o, n * N_GP)
-    kp, o = _take(W, o, N_KP)
-    enc_res, o = _take(W, o, n)
-    beta, o = _take(W, o, nc)
-    kb, o = _take(W, o, nc)
-    tmfix, o = _take(W, o, nc)
-    kd, o = _take(W, o, n)
-    tp, o = _take(W, o, N_TP)
-    tpj, o = _take(W, o, n * N_TPJ)
-    oi = N_I
-    jk, oi = _take(I, oi, nc)
-    free, oi = _take(I, oi, n)
-    chain, o, oi = _chain_layout(W, I, o, oi, n)
-    cchain, o, oi = _chain_layout(W, I, o, oi, n)
-    P = Plant(n, I[I_LOG_EVERY], I[I_LAMBDA] != 0, I[I_CTRL] != 0, I[I_SPT], I[I_EVERY_STEP] != 0, mp,
-              jp.reshape((n, N_JP)), cx.reshape((nc, N_CX)), cp.reshape((nc, N_CP)), gpj.reshape((n, N_GP)), kp,
-              enc_res, jk, beta, kb, tmfix, kd, free, chain, cchain, tp, tpj.reshape((n, N_TPJ)))
-    return P, o, oi
+Plant = namedtuple("Plant", PLANT_SCALARS + tuple(_names(MODEL_SPEC)))
+Data = namedtuple("Data", _names(DATA_SPEC))
 
 
-@njit(cache=True, inline="always")
-def _data_layout(W, I, n):
-    nc = 2 * n
-    o = 0
-    q, o = _take(W, o, n)
-    v, o = _take(W, o, n)
-    st, o = _take(W, o, N_STD)
-    cs, o = _take(W, o, nc * N_CS)
-    gsj, o = _take(W, o, n * N_GS)
-    tau_ext, o = _take(W, o, n)
-    u_in, o = _take(W, o, nc)
-    i_cmd, o = _take(W, o, nc)
-    w_ref, o = _take(W, o, 1)
-    acc, o = _take(W, o, 2 * n)
-    lam_warm, o = _take(W, o, nc)
-    M, o = _take(W, o, n * n)
-    h, o = _take(W, o, n)
-    minv, o = _take(W, o, (n + 1) * (n + 1))
-    jac, o = _take(W, o, 3 * n)
-    p0, o = _take(W, o, 3)
-    q0, o = _take(W, o, n)
-    g_c, o = _take(W, o, n)
-    Mc, o = _take(W, o, n * n)
-    ts, o = _take(W, o, N_TS * n)
-    q_enc, o = _take(W, o, n)
-    # work arrays
-    f, o = _take(W, o, n + 1)
-    a, o = _take(W, o, n + 1)
-    A, o = _take(W, o, nc * nc)
-    b, o = _take(W, o, nc)
-    lo, o = _take(W, o, nc)
-    hi, o = _take(W, o, nc)
-    lam, o = _take(W, o, nc)
-    mw, o = _take(W, o, (n + 1) * nc)
-    low, o = _take(W, o, n * n)
-    col, o = _take(W, o, n)
-    tw, o = _take(W, o, 3 * n)
-    lcp_f, o = _take(W, o, (nc + 3) * nc)
-    rl, o = _take(W, o, 9 * n)
-    orot, o = _take(W, o, 9 * n)
-    opos, o = _take(W, o, 3 * n)
-    cww, o = _take(W, o, 3 * n)
-    cwv, o = _take(W, o, 3 * n)
-    cwaw, o = _take(W, o, 3 * n)
-    cwav, o = _take(W, o, 3 * n)
-    cwfn, o = _take(W, o, 3 * n)
-    cwff, o = _take(W, o, 3 * n)
-    cw = rigid.ChainWork(rl.reshape((n, 3, 3)), orot.reshape((n, 3, 3)), opos.reshape((n, 3)), cww.reshape((n, 3)),
-                         cwv.reshape((n, 3)), cwaw.reshape((n, 3)), cwav.reshape((n, 3)), cwfn.reshape((n, 3)),
-                         cwff.reshape((n, 3)))
-    oi = 0
-    hdr, oi = _take(I, oi, N_D)
-    stuck, oi = _take(I, oi, nc)
-    idx, oi = _take(I, oi, n)
-    lcp_i, oi = _take(I, oi, 4 * nc)
-    D = Data(hdr, q, v, st, cs.reshape((nc, N_CS)), gsj.reshape((n, N_GS)), tau_ext, u_in, i_cmd, w_ref,
-             acc.reshape((n, 2)), lam_warm, M.reshape((n, n)), h, minv.reshape((n + 1, n + 1)), jac.reshape((3, n)), p0,
-             q0, g_c, Mc.reshape((n, n)), ts.reshape((N_TS, n)), q_enc, f, a, A.reshape((nc, nc)), b, lo, hi, lam,
-             mw.reshape((n + 1, nc)), low.reshape((n, n)), col, tw.reshape((3, n)), lcp_f.reshape((nc + 3, nc)), cw,
-             stuck, idx, lcp_i.reshape((4, nc)))
-    return D, o, oi
+def _layout_source(fname, spec, tuple_name, scalars, i0):
+    """Source of the compiled reader of `spec`: returns (named views, floats used, ints used)."""
+    lines = [f"def {fname}(W, I, n):", "    nc = 2 * n", "    o = 0", f"    oi = {i0}"]
+    count = [0]
+
+    def emit(spec):
+        names = []
+        for name, buf, shape in spec:
+            if ":" in name:
+                kind, field = name.split(":")
+                cls, sub = _NESTED[kind]
+                args = emit(sub)
+                var = f"_v{count[0]}"
+                count[0] += 1
+                lines.append(f"    {var} = {cls.__name__}({', '.join(args)})")
+                names.append(var)
+                continue
+            var = f"_v{count[0]}"
+            count[0] += 1
+            size = " * ".join(f"({d.strip()})" for d in shape.split(","))
+            src, off = ("W", "o") if buf == "f" else ("I", "oi")
+            lines.append(f"    {var} = {src}[{off}:{off} + {size}].reshape(({shape},))")
+            lines.append(f"    {off} += {size}")
+            names.append(var)
+        return names
+
+    args = list(scalars) + emit(spec)
+    lines.append(f"    return {tuple_name}({', '.join(args)}), o, oi")
+    return "\n".join(lines)
 
 
-@njit(cache=True)
-def _model_size(W, I):
-    _, o, oi = _model_layout(W, I)
-    return o, oi
+_model_scalars = ("n", "I[I_LOG_EVERY]", "I[I_LAMBDA] != 0", "I[I_CTRL] != 0", "I[I_SPT]", "I[I_EVERY_STEP] != 0")
+_scope = dict(globals(), Chain=rigid.Chain, ChainWork=rigid.ChainWork)
+exec(_layout_source("_model_layout", MODEL_SPEC, "Plant", _model_scalars, "N_I"), _scope)
+exec(_layout_source("_data_layout", DATA_SPEC, "Data", (), "0"), _scope)
+_model_layout = njit(cache=False, inline="always")(_scope["_model_layout"])
+_data_layout = njit(cache=False, inline="always")(_scope["_data_layout"])
 
 
-@njit(cache=True)
-def _data_size(W, I, n):
-    _, o, oi = _data_layout(W, I, n)
-    return o, oi
+def _numpy_views(spec, W, I, n, i0):
+    """The views of `spec` on W and I in Python (the layout `_layout_source` compiles)."""
+    env = dict(globals(), n=n, nc=2 * n)
+    o, oi = 0, i0
 
+    def take(spec):
+        nonlocal o, oi
+        out = []
+        for name, buf, shape in spec:
+            if ":" in name:
+                cls, sub = _NESTED[name.split(":")[0]]
+                out.append(cls(*take(sub)))
+                continue
+            dims = tuple(int(eval(d, env)) for d in shape.split(","))  # noqa: S307 - the specs above
+            size = int(np.prod(dims))
+            if buf == "f":
+                out.append(W[o:o + size].reshape(dims))
+                o += size
+            else:
+                out.append(I[oi:oi + size].reshape(dims))
+                oi += size
+        return out
 
-@njit(cache=True)
-def _model_views(W, I):
-    P, o, oi = _model_layout(W, I)
-    if o != W.shape[0] or oi != I.shape[0]:
-        raise ValueError("arm model: size does not match the layout")
-    return P
-
-
-@njit(cache=True)
-def _data_views(W, I, n):
-    D, o, oi = _data_layout(W, I, n)
-    if o != W.shape[0] or oi != I.shape[0]:
-        raise ValueError("arm data: size does not match the layout")
-    return D
-
-
-_PROBE = 1 << 16
+    views = take(spec)
+    return views, o, oi
 
 
 class PlantModel:
@@ -392,20 +360,21 @@ class PlantModel:
     writeable named views (`Plant`); then the buffers are frozen."""
 
     def __init__(self, n: int, fill, *, log_every: int, want_lambda: bool, ctrl: bool, spt: int, every_step: bool):
-        probe = np.zeros(_PROBE, np.int64)
-        probe[I_N] = n
-        size_w, size_i = _model_size(np.zeros(_PROBE), probe)
+        _, size_w, size_i = _numpy_views(MODEL_SPEC, np.zeros(1 << 16), np.zeros(1 << 16, np.int64), n, N_I)
         self.n = n
         self.W = np.zeros(size_w)
         self.I = np.zeros(size_i, np.int64)
         self.I[:N_I] = n, log_every, want_lambda, ctrl, spt, every_step
-        fill(_model_views(self.W, self.I))
+        fill(self.views())
         self.W.flags.writeable = False
         self.I.flags.writeable = False
 
     def views(self) -> Plant:
-        """Read-only named views of the model."""
-        return _model_views(self.W, self.I)
+        """Named views of the model (read-only once it is built)."""
+        views, _, _ = _numpy_views(MODEL_SPEC, self.W, self.I, self.n, N_I)
+        I = self.I
+        return Plant(self.n, int(I[I_LOG_EVERY]), bool(I[I_LAMBDA]), bool(I[I_CTRL]), int(I[I_SPT]),
+                     bool(I[I_EVERY_STEP]), *views)
 
 
 class PlantData:
@@ -415,7 +384,7 @@ class PlantData:
 
     def __init__(self, model: PlantModel, log, refs, q_enc_log):
         n = model.n
-        size_w, size_i = _data_size(np.zeros(_PROBE), np.zeros(_PROBE, np.int64), n)
+        _, size_w, size_i = _numpy_views(DATA_SPEC, np.zeros(1 << 16), np.zeros(1 << 16, np.int64), n, 0)
         self.n = n
         self.W = np.zeros(size_w)
         self.I = np.zeros(size_i, np.int64)
@@ -425,7 +394,7 @@ class PlantData:
         self.imposed = np.zeros((2, int(model.I[I_SPT]), n))
 
     def views(self) -> Data:
-        return _data_views(self.W, self.I, self.n)
+        return Data(*_numpy_views(DATA_SPEC, self.W, self.I, self.n, 0)[0])
 
 
 # --- the stages of a tick ------------------------------------------------------------------------------
@@ -743,8 +712,10 @@ def run_ticks(Wm, Im, Wd, Id, ticks, log, refs, imposed, q_enc_log):
     u_in between calls), the dynamics (once per tick, or at every plant step for `every_step`), the plant
     steps with their log rows, the encoders. imposed (2, steps per tick, n): this tick's prescribed motion
     (so a run with prescribed joints advances one tick per call)."""
-    P, _, _ = _model_layout(Wm, Im)
-    D, _, _ = _data_layout(Wd, Id, P.n)
+    P, o, oi = _model_layout(Wm, Im, Im[I_N])
+    D, od, oid = _data_layout(Wd, Id, P.n)
+    if o != Wm.shape[0] or oi != Im.shape[0] or od != Wd.shape[0] or oid != Id.shape[0]:
+        raise ValueError("arm kernel: a buffer's size does not match its layout")
     n = P.n
     spt = P.spt
     contact_on = P.kp[KP_ON] != 0.0
