@@ -18,7 +18,7 @@ from mract.arm.model import RPM, ArmConfig, ArmModel
 from mract.sim.allocation import allocate_antagonistic
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def allocate_pairs(tau, kt, bias, deadband, i_max, i_cmd):
     """Each joint's signed torque over its pair (CCW clutch 2k, CW clutch 2k+1), paper C eq. 3."""
     for k in range(tau.shape[0]):
@@ -48,7 +48,7 @@ TS_QPREV, TS_VEL, TS_INT, TS_STARTED = range(4)
 N_TS = 4
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def tracker_tick(tp, tpj, ts, q_enc, q_ref, qd_ref, g, Mc, i_cmd, work):
     """One tick of `JointTracker` (compiled, called by the arm kernel): returns nothing, fills i_cmd.
     work: a (3, n) work array."""

@@ -69,39 +69,41 @@ JACOBI_SWEEPS = 30  # cyclic Jacobi converges quadratically: 5 x 5 blocks take 4
 BREAK_TOL = 1e-9  # rad/s^2: a stuck clutch at its bound breaks loose only on a real slip acceleration
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def free_inverse(M, jp, mp, n, minv, idx, low, col):
     """M^-1 of the generalized coordinates: inverse of the free-joint block of M, zero rows for
     locked/prescribed joints (infinite inertia), 1/J_m for the motor (0 for an ideal speed source).
-    idx (n ints), low (n x n), col (n): work arrays."""
+    idx (n ints), low (n x n), col (n, unused): work arrays."""
     nf = 0
     for k in range(n):
         if jp[k, JP_MODE] == J_FREE:
             idx[nf] = k
             nf += 1
-    minv[:, :] = 0.0
-    if nf > 0:
-        # Cholesky M_FF = L L^T (M is symmetric positive definite), then M_FF^-1 column by column;
-        # for these small blocks this is several times cheaper than a LAPACK call
-        for i in range(nf):
-            for j in range(i + 1):
-                acc = M[idx[i], idx[j]]
-                for r in range(j):
-                    acc -= low[i, r] * low[j, r]
-                low[i, j] = np.sqrt(acc) if i == j else acc / low[j, j]
-        for c in range(nf):
-            for i in range(nf):  # forward: L y = e_c
-                acc = 1.0 if i == c else 0.0
-                for r in range(i):
-                    acc -= low[i, r] * col[r]
-                col[i] = acc / low[i, i]
-            for i in range(nf - 1, -1, -1):  # backward: L^T x = y
-                acc = col[i]
-                for r in range(i + 1, nf):
-                    acc -= low[r, i] * col[r]
-                col[i] = acc / low[i, i]
-            for i in range(nf):
-                minv[idx[i], idx[c]] = col[i]
+    for i in range(n + 1):
+        for j in range(n + 1):
+            minv[i, j] = 0.0
+    # Cholesky M_FF = L L^T (M is symmetric positive definite), L inverted in place, M_FF^-1 = L^-T L^-1:
+    # about n^3 / 2 multiplications (for these small blocks several times cheaper than a LAPACK call)
+    for i in range(nf):
+        for j in range(i + 1):
+            acc = M[idx[i], idx[j]]
+            for r in range(j):
+                acc -= low[i, r] * low[j, r]
+            low[i, j] = np.sqrt(acc) if i == j else acc / low[j, j]
+    for j in range(nf):  # column j of L^-1, top down: row i reads L's row i and L^-1's column j above it
+        for i in range(j + 1, nf):
+            acc = low[i, j] / low[j, j]
+            for r in range(j + 1, i):
+                acc += low[i, r] * low[r, j]
+            low[i, j] = -acc / low[i, i]
+        low[j, j] = 1.0 / low[j, j]
+    for i in range(nf):
+        for j in range(i, nf):
+            acc = 0.0
+            for r in range(j, nf):
+                acc += low[r, i] * low[r, j]
+            minv[idx[i], idx[j]] = acc
+            minv[idx[j], idx[i]] = acc
     minv[n, n] = 0.0 if mp[MP_SOURCE] != 0.0 else 1.0 / mp[MP_J]
 
 
@@ -125,7 +127,7 @@ LOG_JOINT = ("q_rad", "qd_rad_s", "qin_rad_s", "excess_Nm", "pair_torque_Nm", "m
 LOG_CLUTCH = ("i_A", "t_m_Nm", "t_c_Nm", "mode")
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def _log_row(n, q, v, st, cs, M, acc, lam_max, log, row):
     g = len(LOG_GLOBAL)
     nj = len(LOG_JOINT)
@@ -158,7 +160,7 @@ def _log_row(n, q, v, st, cs, M, acc, lam_max, log, row):
         log[row, col + 3] = cs[c, CS_MODE]
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def _lambda_max(M, jp, n, work):
     """Largest eigenvalue of the free-joint block of M (eq. 15's lambda_max(M)), by cyclic Jacobi
     rotations in the n x n work array (no allocation, so it runs inside the reference-count-free tick;
@@ -326,31 +328,56 @@ _model_layout = njit(cache=False, inline="always")(_scope["_model_layout"])
 _data_layout = njit(cache=False, inline="always")(_scope["_data_layout"])
 
 
+_PLANS: dict = {}
+
+
+def _plan(spec, n, i0):
+    """The spec laid out for n joints: a nested list of (buffer, start, dims) and (class, sub-plan), the
+    float and int sizes (cached: the shapes are evaluated once per spec and n)."""
+    key = (id(spec), n, i0)
+    if key not in _PLANS:
+        env = dict(globals(), n=n, nc=2 * n)
+        o, oi = 0, i0
+
+        def lay(spec):
+            nonlocal o, oi
+            out = []
+            for name, buf, shape in spec:
+                if ":" in name:
+                    cls, sub = _NESTED[name.split(":")[0]]
+                    out.append((cls, lay(sub)))
+                    continue
+                dims = tuple(int(eval(d, env)) for d in shape.split(","))  # noqa: S307 - the specs above
+                size = int(np.prod(dims))
+                if buf == "f":
+                    out.append(("f", o, dims))
+                    o += size
+                else:
+                    out.append(("i", oi, dims))
+                    oi += size
+            return out
+
+        plan = lay(spec)
+        _PLANS[key] = (plan, o, oi)
+    return _PLANS[key]
+
+
 def _numpy_views(spec, W, I, n, i0):
     """The views of `spec` on W and I in Python (the layout `_layout_source` compiles)."""
-    env = dict(globals(), n=n, nc=2 * n)
-    o, oi = 0, i0
+    plan, o, oi = _plan(spec, n, i0)
 
-    def take(spec):
-        nonlocal o, oi
+    def take(plan):
         out = []
-        for name, buf, shape in spec:
-            if ":" in name:
-                cls, sub = _NESTED[name.split(":")[0]]
-                out.append(cls(*take(sub)))
+        for entry in plan:
+            if not isinstance(entry[0], str):
+                out.append(entry[0](*take(entry[1])))
                 continue
-            dims = tuple(int(eval(d, env)) for d in shape.split(","))  # noqa: S307 - the specs above
-            size = int(np.prod(dims))
-            if buf == "f":
-                out.append(W[o:o + size].reshape(dims))
-                o += size
-            else:
-                out.append(I[oi:oi + size].reshape(dims))
-                oi += size
+            buf, start, dims = entry
+            src = W if buf == "f" else I
+            out.append(src[start:start + int(np.prod(dims))].reshape(dims))
         return out
 
-    views = take(spec)
-    return views, o, oi
+    return take(plan), o, oi
 
 
 class PlantModel:
@@ -360,7 +387,7 @@ class PlantModel:
     writeable named views (`Plant`); then the buffers are frozen."""
 
     def __init__(self, n: int, fill, *, log_every: int, want_lambda: bool, ctrl: bool, spt: int, every_step: bool):
-        _, size_w, size_i = _numpy_views(MODEL_SPEC, np.zeros(1 << 16), np.zeros(1 << 16, np.int64), n, N_I)
+        _, size_w, size_i = _plan(MODEL_SPEC, n, N_I)
         self.n = n
         self.W = np.zeros(size_w)
         self.I = np.zeros(size_i, np.int64)
@@ -384,7 +411,7 @@ class PlantData:
 
     def __init__(self, model: PlantModel, log, refs, q_enc_log):
         n = model.n
-        _, size_w, size_i = _numpy_views(DATA_SPEC, np.zeros(1 << 16), np.zeros(1 << 16, np.int64), n, 0)
+        _, size_w, size_i = _plan(DATA_SPEC, n, 0)
         self.n = n
         self.W = np.zeros(size_w)
         self.I = np.zeros(size_i, np.int64)

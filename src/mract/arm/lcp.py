@@ -24,7 +24,7 @@ PGS_SWEEPS = 8
 MAX_PIVOTS = 40
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def _solve_free(A, rhs, free, m, lam, fw, iw):
     """lam[free] = A_FF^-1 rhs_F by Gaussian elimination with complete pivoting (work arrays as
     `solve_box_lcp`'s).
@@ -91,7 +91,7 @@ def _solve_free(A, rhs, free, m, lam, fw, iw):
         lam[idx[col[p]]] = x[p]
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def lcp_residual(A, b, lo, hi, lam, m):
     """Natural-map residual max_i |lam_i - clip(lam_i + s''_i / A_ii, lo_i, hi_i)|, N m."""
     res = 0.0
@@ -105,7 +105,7 @@ def lcp_residual(A, b, lo, hi, lam, m):
     return res
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def solve_box_lcp(A, b, lo, hi, lam, m, fw, iw, max_pivots=MAX_PIVOTS):
     """Solve the box LCP above in place in lam[:m]; returns (residual N m, capped): capped is True when
     `max_pivots` pivoting rounds ran out before every sign condition held (the result is then the

@@ -94,6 +94,7 @@ def plant_model(model: ArmModel, controller=None, *, modes=None, motor_source: b
         if tm.shape != (2 * n,) or np.any(tm < 0) or not np.all(np.isfinite(tm)):
             raise InputError("clutch_tm_Nm", tm.tolist(), f"{2 * n} torques >= 0")
     compiled = isinstance(controller, JointTracker)
+    clutch_cp = model.clutch_arrays()[0]
     plant_chain = rigid.chain_arrays(model.model, model.tool)
     ctrl_chain = rigid.chain_arrays(controller.model.model, controller.model.tool) if compiled else plant_chain
 
@@ -109,7 +110,7 @@ def plant_model(model: ArmModel, controller=None, *, modes=None, motor_source: b
         mp[K.MP_DT] = model.dt
         P.jp[:, K.JP_KD] = model.damping
         P.jp[:, K.JP_MODE] = [MODES[m] for m in modes]
-        P.cp[:] = model.clutch_arrays()[0]
+        P.cp[:] = clutch_cp
         cx = P.cx
         for k in range(n):
             cx[2 * k] = (k, model.beta[k], -1.0)
@@ -233,11 +234,10 @@ def simulate_arm(model: ArmModel, duration_s: float, controller, *, q0=None, qd0
     st = D.st
     row = int(data.I[K.D_ROW])
     out = {name: data.log[:row, i] for i, name in enumerate(log_columns(n))}
-    k_contact = plant.views().kp[K.KP_K]
     stats = {"complementarity_residual_max": float(st[K.ST_RES]), "lcp_solves": int(st[K.ST_SOLVES]),
              "event_budget_exhausted_steps": int(st[K.ST_EXHAUSTED]),
              "lcp_cap_hits": int(st[K.ST_CAPHITS]),
              "contact_force_max_N": float(st[K.ST_FMAX]),
              # ISO/TS 15066 A.3: the energy the body region absorbs at the peak force, F^2 / (2 k)
-             "contact_energy_max_J": float(st[K.ST_FMAX] ** 2 / (2.0 * k_contact)) if contact is not None else 0.0}
+             "contact_energy_max_J": float(st[K.ST_FMAX] ** 2 / (2.0 * contact.stiffness_N_per_m)) if contact is not None else 0.0}
     return ArmResult(model, dt * log_every, out, tick_t, data.q_enc_log, stats)

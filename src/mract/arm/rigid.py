@@ -59,6 +59,9 @@ def chain_arrays(pin_model, tool_frame: int) -> dict:
         if joint.idx_v != k or joint.idx_q != k:
             raise InputError(f"urdf joint {pin_model.names[i]}", joint.idx_v, f"velocity index {k}")
         out["parent"][k] = pin_model.parents[i] - 1
+        if out["parent"][k] != k - 1:  # the algorithms carry the parent's terms in locals
+            raise InputError(f"urdf joint {pin_model.names[i]}", f"parent {pin_model.parents[i]}",
+                             f"a serial chain (parent {i - 1})")
         place = pin_model.jointPlacements[i]
         out["rot"][k] = place.rotation
         out["trans"][k] = place.translation
@@ -79,7 +82,7 @@ def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def kinematics(ch, wk, q, n, world):
     """Local rotations R_i = R_place,i Rot(a_i, q_i) into wk.rl; with `world`, also each joint frame's
     world rotation and origin (wk.orot, wk.opos)."""
@@ -115,78 +118,75 @@ def kinematics(ch, wk, q, n, world):
                                             + wk.orot[p, i, 2] * wk.rl[k, 2, j])
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _rot(R, x0, x1, x2):
+    return (R[0, 0] * x0 + R[0, 1] * x1 + R[0, 2] * x2, R[1, 0] * x0 + R[1, 1] * x1 + R[1, 2] * x2,
+            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * x2)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _rot_t(R, x0, x1, x2):
+    return (R[0, 0] * x0 + R[1, 0] * x1 + R[2, 0] * x2, R[0, 1] * x0 + R[1, 1] * x1 + R[2, 1] * x2,
+            R[0, 2] * x0 + R[1, 2] * x1 + R[2, 2] * x2)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def bias(ch, wk, v, n, with_velocity, h):
-    """h = C(q, q') q' + g(q) (RNEA, q'' = 0) after `kinematics`; with_velocity False: g(q) alone (v unread)."""
+    """h = C(q, q') q' + g(q) (RNEA, q'' = 0) after `kinematics`; with_velocity False: g(q) alone (v unread).
+    The chain is serial (`chain_arrays` checks it), so the parent's motion and the child's force are
+    carried in locals (numba cannot prove the work arrays do not alias, so stored values would be reloaded)."""
+    # the base's spatial velocity (w, x) and acceleration (a, l): at rest, accelerated at -g
+    w0 = w1 = w2 = 0.0
+    x0 = x1 = x2 = 0.0
+    a0 = a1 = a2 = 0.0
+    l0, l1, l2 = -ch.gravity[0], -ch.gravity[1], -ch.gravity[2]
     for k in range(n):
-        p = ch.parent[k]
-        # the parent's motion at this joint's origin, in this joint's frame: R^T (x_p + w_p x t) for the
-        # linear parts, R^T w_p for the angular ones; the base moves with acceleration -g
-        if p < 0:
-            pw0 = pw1 = pw2 = 0.0
-            pv0 = pv1 = pv2 = 0.0
-            pa0 = pa1 = pa2 = 0.0
-            pl0, pl1, pl2 = -ch.gravity[0], -ch.gravity[1], -ch.gravity[2]
-        else:
-            tx, ty, tz = ch.trans[k, 0], ch.trans[k, 1], ch.trans[k, 2]
-            cx, cy, cz = _cross(wk.w[p, 0], wk.w[p, 1], wk.w[p, 2], tx, ty, tz)
-            pw0, pw1, pw2 = wk.w[p, 0], wk.w[p, 1], wk.w[p, 2]
-            pv0, pv1, pv2 = wk.v[p, 0] + cx, wk.v[p, 1] + cy, wk.v[p, 2] + cz
-            cx, cy, cz = _cross(wk.aw[p, 0], wk.aw[p, 1], wk.aw[p, 2], tx, ty, tz)
-            pa0, pa1, pa2 = wk.aw[p, 0], wk.aw[p, 1], wk.aw[p, 2]
-            pl0, pl1, pl2 = wk.av[p, 0] + cx, wk.av[p, 1] + cy, wk.av[p, 2] + cz
+        # the parent's motion at this joint's origin (linear parts + w x t), in this joint's frame (R^T)
+        tx, ty, tz = ch.trans[k, 0], ch.trans[k, 1], ch.trans[k, 2]
+        c0, c1, c2 = _cross(w0, w1, w2, tx, ty, tz)
+        d0, d1, d2 = _cross(a0, a1, a2, tx, ty, tz)
         R = wk.rl[k]
-        w0 = R[0, 0] * pw0 + R[1, 0] * pw1 + R[2, 0] * pw2
-        w1 = R[0, 1] * pw0 + R[1, 1] * pw1 + R[2, 1] * pw2
-        w2 = R[0, 2] * pw0 + R[1, 2] * pw1 + R[2, 2] * pw2
-        v0 = R[0, 0] * pv0 + R[1, 0] * pv1 + R[2, 0] * pv2
-        v1 = R[0, 1] * pv0 + R[1, 1] * pv1 + R[2, 1] * pv2
-        v2 = R[0, 2] * pv0 + R[1, 2] * pv1 + R[2, 2] * pv2
-        a0 = R[0, 0] * pa0 + R[1, 0] * pa1 + R[2, 0] * pa2
-        a1 = R[0, 1] * pa0 + R[1, 1] * pa1 + R[2, 1] * pa2
-        a2 = R[0, 2] * pa0 + R[1, 2] * pa1 + R[2, 2] * pa2
-        l0 = R[0, 0] * pl0 + R[1, 0] * pl1 + R[2, 0] * pl2
-        l1 = R[0, 1] * pl0 + R[1, 1] * pl1 + R[2, 1] * pl2
-        l2 = R[0, 2] * pl0 + R[1, 2] * pl1 + R[2, 2] * pl2
+        w0, w1, w2 = _rot_t(R, w0, w1, w2)
+        x0, x1, x2 = _rot_t(R, x0 + c0, x1 + c1, x2 + c2)
+        a0, a1, a2 = _rot_t(R, a0, a1, a2)
+        l0, l1, l2 = _rot_t(R, l0 + d0, l1 + d1, l2 + d2)
         if with_velocity:
             qd = v[k]
             s0, s1, s2 = ch.axis[k, 0] * qd, ch.axis[k, 1] * qd, ch.axis[k, 2] * qd
             w0 += s0
             w1 += s1
             w2 += s2
-            # a += v x (S q'): angular w x s, linear v_lin x s
+            # a += v x (S q'): angular w x s, linear x x s
             c0, c1, c2 = _cross(w0, w1, w2, s0, s1, s2)
             a0 += c0
             a1 += c1
             a2 += c2
-            c0, c1, c2 = _cross(v0, v1, v2, s0, s1, s2)
+            c0, c1, c2 = _cross(x0, x1, x2, s0, s1, s2)
             l0 += c0
             l1 += c1
             l2 += c2
-        wk.w[k, 0], wk.w[k, 1], wk.w[k, 2] = w0, w1, w2
-        wk.v[k, 0], wk.v[k, 1], wk.v[k, 2] = v0, v1, v2
-        wk.aw[k, 0], wk.aw[k, 1], wk.aw[k, 2] = a0, a1, a2
-        wk.av[k, 0], wk.av[k, 1], wk.av[k, 2] = l0, l1, l2
-        # f = I a + v x* (I v), I [w; v] = [I_O w + h x v; m v - h x w]
+        # f = I a + v x* (I v), I [w; x] = [I_O w + h x x; m x - h x w]
         m = ch.mass[k]
         hx, hy, hz = ch.hcom[k, 0], ch.hcom[k, 1], ch.hcom[k, 2]
         J = ch.inertia[k]
         c0, c1, c2 = _cross(hx, hy, hz, l0, l1, l2)
-        n0 = J[0, 0] * a0 + J[0, 1] * a1 + J[0, 2] * a2 + c0
-        n1 = J[1, 0] * a0 + J[1, 1] * a1 + J[1, 2] * a2 + c1
-        n2 = J[2, 0] * a0 + J[2, 1] * a1 + J[2, 2] * a2 + c2
+        n0, n1, n2 = _rot(J, a0, a1, a2)
+        n0 += c0
+        n1 += c1
+        n2 += c2
         c0, c1, c2 = _cross(hx, hy, hz, a0, a1, a2)
         f0, f1, f2 = m * l0 - c0, m * l1 - c1, m * l2 - c2
         if with_velocity:
-            c0, c1, c2 = _cross(hx, hy, hz, v0, v1, v2)
-            i0 = J[0, 0] * w0 + J[0, 1] * w1 + J[0, 2] * w2 + c0
-            i1 = J[1, 0] * w0 + J[1, 1] * w1 + J[1, 2] * w2 + c1
-            i2 = J[2, 0] * w0 + J[2, 1] * w1 + J[2, 2] * w2 + c2
+            c0, c1, c2 = _cross(hx, hy, hz, x0, x1, x2)
+            i0, i1, i2 = _rot(J, w0, w1, w2)
+            i0 += c0
+            i1 += c1
+            i2 += c2
             c0, c1, c2 = _cross(hx, hy, hz, w0, w1, w2)
-            j0, j1, j2 = m * v0 - c0, m * v1 - c1, m * v2 - c2
-            # v x* [i; j] = [w x i + v x j; w x j]
+            j0, j1, j2 = m * x0 - c0, m * x1 - c1, m * x2 - c2
+            # v x* [i; j] = [w x i + x x j; w x j]
             c0, c1, c2 = _cross(w0, w1, w2, i0, i1, i2)
-            d0, d1, d2 = _cross(v0, v1, v2, j0, j1, j2)
+            d0, d1, d2 = _cross(x0, x1, x2, j0, j1, j2)
             n0 += c0 + d0
             n1 += c1 + d1
             n2 += c2 + d2
@@ -196,105 +196,94 @@ def bias(ch, wk, v, n, with_velocity, h):
             f2 += c2
         wk.fn[k, 0], wk.fn[k, 1], wk.fn[k, 2] = n0, n1, n2
         wk.ff[k, 0], wk.ff[k, 1], wk.ff[k, 2] = f0, f1, f2
+    # backward: each joint's force plus its child's subtree's, the child's carried in (n, f) locals
+    n0 = n1 = n2 = 0.0
+    f0 = f1 = f2 = 0.0
     for k in range(n - 1, -1, -1):
-        h[k] = ch.axis[k, 0] * wk.fn[k, 0] + ch.axis[k, 1] * wk.fn[k, 1] + ch.axis[k, 2] * wk.fn[k, 2]
-        p = ch.parent[k]
-        if p >= 0:
-            _force_to_parent(ch, wk, k, p)
+        n0 += wk.fn[k, 0]
+        n1 += wk.fn[k, 1]
+        n2 += wk.fn[k, 2]
+        f0 += wk.ff[k, 0]
+        f1 += wk.ff[k, 1]
+        f2 += wk.ff[k, 2]
+        h[k] = ch.axis[k, 0] * n0 + ch.axis[k, 1] * n1 + ch.axis[k, 2] * n2
+        # to the parent's frame: f' = R f, n' = R n + t x f'
+        R = wk.rl[k]
+        f0, f1, f2 = _rot(R, f0, f1, f2)
+        c0, c1, c2 = _cross(ch.trans[k, 0], ch.trans[k, 1], ch.trans[k, 2], f0, f1, f2)
+        n0, n1, n2 = _rot(R, n0, n1, n2)
+        n0 += c0
+        n1 += c1
+        n2 += c2
 
 
-@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
-def _force_to_parent(ch, wk, k, p):
-    """Add joint k's force (wk.fn, wk.ff) to its parent's: f_p += R f, n_p += R n + t x (R f)."""
-    R = wk.rl[k]
-    f0 = R[0, 0] * wk.ff[k, 0] + R[0, 1] * wk.ff[k, 1] + R[0, 2] * wk.ff[k, 2]
-    f1 = R[1, 0] * wk.ff[k, 0] + R[1, 1] * wk.ff[k, 1] + R[1, 2] * wk.ff[k, 2]
-    f2 = R[2, 0] * wk.ff[k, 0] + R[2, 1] * wk.ff[k, 1] + R[2, 2] * wk.ff[k, 2]
-    c0, c1, c2 = _cross(ch.trans[k, 0], ch.trans[k, 1], ch.trans[k, 2], f0, f1, f2)
-    for i in range(3):
-        wk.fn[p, i] += R[i, 0] * wk.fn[k, 0] + R[i, 1] * wk.fn[k, 1] + R[i, 2] * wk.fn[k, 2]
-    wk.fn[p, 0] += c0
-    wk.fn[p, 1] += c1
-    wk.fn[p, 2] += c2
-    wk.ff[p, 0] += f0
-    wk.ff[p, 1] += f1
-    wk.ff[p, 2] += f2
-
-
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def mass_matrix(ch, wk, n, M):
-    """M(q) (full, symmetric) by the composite-rigid-body algorithm after `kinematics`. The composite
-    inertia of joint k's subtree lives in (wk.aw[k, 0] = m, wk.v[k] = h, wk.orot[k] = I_O) while it is
-    accumulated (so `kinematics(world=True)` output is overwritten; call `tool_point` first)."""
-    for k in range(n):  # joints on different branches do not couple
-        for j in range(n):
-            M[k, j] = 0.0
-    for k in range(n):
-        wk.aw[k, 0] = ch.mass[k]
-        for i in range(3):
-            wk.v[k, i] = ch.hcom[k, i]
-            for j in range(3):
-                wk.orot[k, i, j] = ch.inertia[k, i, j]
+    """M(q) (full, symmetric) by the composite-rigid-body algorithm after `kinematics`, the serial chain's
+    composite inertia (m, h, I_O) carried in locals from the tip to the base."""
+    m = 0.0
+    h0 = h1 = h2 = 0.0
+    i00 = i01 = i02 = i11 = i12 = i22 = 0.0
     for k in range(n - 1, -1, -1):
-        m = wk.aw[k, 0]
-        hx, hy, hz = wk.v[k, 0], wk.v[k, 1], wk.v[k, 2]
+        if k < n - 1:
+            # the subtree of joint k + 1 into joint k's frame: rotate (h' = R h, I' = R I R^T), then shift
+            # the origin by t: h += m t, I += (2 h.t + m |t|^2) 1 - (h t^T + t h^T + m t t^T), h rotated
+            R = wk.rl[k + 1]
+            t0, t1, t2 = ch.trans[k + 1, 0], ch.trans[k + 1, 1], ch.trans[k + 1, 2]
+            h0, h1, h2 = _rot(R, h0, h1, h2)
+            # B = R I (I symmetric), then I' = B R^T
+            b00, b10, b20 = _rot(R, i00, i01, i02)
+            b01, b11, b21 = _rot(R, i01, i11, i12)
+            b02, b12, b22 = _rot(R, i02, i12, i22)
+            j00 = b00 * R[0, 0] + b01 * R[0, 1] + b02 * R[0, 2]
+            j01 = b00 * R[1, 0] + b01 * R[1, 1] + b02 * R[1, 2]
+            j02 = b00 * R[2, 0] + b01 * R[2, 1] + b02 * R[2, 2]
+            j11 = b10 * R[1, 0] + b11 * R[1, 1] + b12 * R[1, 2]
+            j12 = b10 * R[2, 0] + b11 * R[2, 1] + b12 * R[2, 2]
+            j22 = b20 * R[2, 0] + b21 * R[2, 1] + b22 * R[2, 2]
+            dot = 2.0 * (h0 * t0 + h1 * t1 + h2 * t2) + m * (t0 * t0 + t1 * t1 + t2 * t2)
+            i00 = j00 + dot - 2.0 * h0 * t0 - m * t0 * t0
+            i11 = j11 + dot - 2.0 * h1 * t1 - m * t1 * t1
+            i22 = j22 + dot - 2.0 * h2 * t2 - m * t2 * t2
+            i01 = j01 - h0 * t1 - t0 * h1 - m * t0 * t1
+            i02 = j02 - h0 * t2 - t0 * h2 - m * t0 * t2
+            i12 = j12 - h1 * t2 - t1 * h2 - m * t1 * t2
+            h0 += m * t0
+            h1 += m * t1
+            h2 += m * t2
+        J = ch.inertia[k]
+        m += ch.mass[k]
+        h0 += ch.hcom[k, 0]
+        h1 += ch.hcom[k, 1]
+        h2 += ch.hcom[k, 2]
+        i00 += J[0, 0]
+        i01 += J[0, 1]
+        i02 += J[0, 2]
+        i11 += J[1, 1]
+        i12 += J[1, 2]
+        i22 += J[2, 2]
+        # F = I_c S = [I_O a; a x h], M_kk = a . I_O a
         ax, ay, az = ch.axis[k, 0], ch.axis[k, 1], ch.axis[k, 2]
-        # F = I_c S: [I_O a; a x h]
-        J = wk.orot[k]
-        wk.fn[k, 0] = J[0, 0] * ax + J[0, 1] * ay + J[0, 2] * az
-        wk.fn[k, 1] = J[1, 0] * ax + J[1, 1] * ay + J[1, 2] * az
-        wk.fn[k, 2] = J[2, 0] * ax + J[2, 1] * ay + J[2, 2] * az
-        wk.ff[k, 0], wk.ff[k, 1], wk.ff[k, 2] = _cross(ax, ay, az, hx, hy, hz)
-        M[k, k] = ax * wk.fn[k, 0] + ay * wk.fn[k, 1] + az * wk.fn[k, 2] + ch.armature[k]
-        # carry F up the tree in the work rows of the ancestors' (its own slot reused)
-        j = k
-        f_n0, f_n1, f_n2 = wk.fn[k, 0], wk.fn[k, 1], wk.fn[k, 2]
-        f_f0, f_f1, f_f2 = wk.ff[k, 0], wk.ff[k, 1], wk.ff[k, 2]
-        while ch.parent[j] >= 0:
-            R = wk.rl[j]
-            t0, t1, t2 = ch.trans[j, 0], ch.trans[j, 1], ch.trans[j, 2]
-            g0 = R[0, 0] * f_f0 + R[0, 1] * f_f1 + R[0, 2] * f_f2
-            g1 = R[1, 0] * f_f0 + R[1, 1] * f_f1 + R[1, 2] * f_f2
-            g2 = R[2, 0] * f_f0 + R[2, 1] * f_f1 + R[2, 2] * f_f2
-            c0, c1, c2 = _cross(t0, t1, t2, g0, g1, g2)
-            e0 = R[0, 0] * f_n0 + R[0, 1] * f_n1 + R[0, 2] * f_n2 + c0
-            e1 = R[1, 0] * f_n0 + R[1, 1] * f_n1 + R[1, 2] * f_n2 + c1
-            e2 = R[2, 0] * f_n0 + R[2, 1] * f_n1 + R[2, 2] * f_n2 + c2
-            f_n0, f_n1, f_n2, f_f0, f_f1, f_f2 = e0, e1, e2, g0, g1, g2
-            j = ch.parent[j]
-            val = ch.axis[j, 0] * f_n0 + ch.axis[j, 1] * f_n1 + ch.axis[j, 2] * f_n2
+        e0 = i00 * ax + i01 * ay + i02 * az
+        e1 = i01 * ax + i11 * ay + i12 * az
+        e2 = i02 * ax + i12 * ay + i22 * az
+        g0, g1, g2 = _cross(ax, ay, az, h0, h1, h2)
+        M[k, k] = ax * e0 + ay * e1 + az * e2 + ch.armature[k]
+        # carry F to each ancestor j: f' = R f, n' = R n + t x f' with joint j + 1's placement
+        for j in range(k - 1, -1, -1):
+            R = wk.rl[j + 1]
+            g0, g1, g2 = _rot(R, g0, g1, g2)
+            c0, c1, c2 = _cross(ch.trans[j + 1, 0], ch.trans[j + 1, 1], ch.trans[j + 1, 2], g0, g1, g2)
+            e0, e1, e2 = _rot(R, e0, e1, e2)
+            e0 += c0
+            e1 += c1
+            e2 += c2
+            val = ch.axis[j, 0] * e0 + ch.axis[j, 1] * e1 + ch.axis[j, 2] * e2
             M[k, j] = val
             M[j, k] = val
-        p = ch.parent[k]
-        if p >= 0:
-            # the subtree's composite inertia in the parent's frame: rotate (h' = R h, I' = R I R^T), then
-            # shift the origin by t: h += m t, I += (2 h.t + m |t|^2) 1 - (h t^T + t h^T + m t t^T), h rotated
-            R = wk.rl[k]
-            t0, t1, t2 = ch.trans[k, 0], ch.trans[k, 1], ch.trans[k, 2]
-            r0 = R[0, 0] * hx + R[0, 1] * hy + R[0, 2] * hz
-            r1 = R[1, 0] * hx + R[1, 1] * hy + R[1, 2] * hz
-            r2 = R[2, 0] * hx + R[2, 1] * hy + R[2, 2] * hz
-            dot = 2.0 * (r0 * t0 + r1 * t1 + r2 * t2) + m * (t0 * t0 + t1 * t1 + t2 * t2)
-            rv = (r0, r1, r2)
-            tv = (t0, t1, t2)
-            for i in range(3):
-                # (R J)[i, :]
-                b0 = R[i, 0] * J[0, 0] + R[i, 1] * J[1, 0] + R[i, 2] * J[2, 0]
-                b1 = R[i, 0] * J[0, 1] + R[i, 1] * J[1, 1] + R[i, 2] * J[2, 1]
-                b2 = R[i, 0] * J[0, 2] + R[i, 1] * J[1, 2] + R[i, 2] * J[2, 2]
-                for jj in range(3):
-                    val = b0 * R[jj, 0] + b1 * R[jj, 1] + b2 * R[jj, 2]
-                    val -= rv[i] * tv[jj] + tv[i] * rv[jj] + m * tv[i] * tv[jj]
-                    if i == jj:
-                        val += dot
-                    wk.orot[p, i, jj] += val
-            wk.v[p, 0] += r0 + m * t0
-            wk.v[p, 1] += r1 + m * t1
-            wk.v[p, 2] += r2 + m * t2
-            wk.aw[p, 0] += m
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
+@njit(cache=True, fastmath=True, error_model="numpy", _nrt=False)
 def tool_point(ch, wk, n, p_tool, jac):
     """World position of the tool point and its 3 x n world-aligned linear Jacobian, after
     `kinematics(world=True)`."""
