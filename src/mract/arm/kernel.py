@@ -332,7 +332,7 @@ _PLANS: dict = {}
 
 
 def _plan(spec, n, i0):
-    """The spec laid out for n joints: a nested list of (buffer, start, dims) and (class, sub-plan), the
+    """The spec laid out for n joints: a nested list of (buffer, start, stop, dims) and (class, sub-plan), the
     float and int sizes (cached: the shapes are evaluated once per spec and n)."""
     key = (id(spec), n, i0)
     if key not in _PLANS:
@@ -350,10 +350,10 @@ def _plan(spec, n, i0):
                 dims = tuple(int(eval(d, env)) for d in shape.split(","))  # noqa: S307 - the specs above
                 size = int(np.prod(dims))
                 if buf == "f":
-                    out.append(("f", o, dims))
+                    out.append(("f", o, o + size, dims))
                     o += size
                 else:
-                    out.append(("i", oi, dims))
+                    out.append(("i", oi, oi + size, dims))
                     oi += size
             return out
 
@@ -372,9 +372,8 @@ def _numpy_views(spec, W, I, n, i0):
             if not isinstance(entry[0], str):
                 out.append(entry[0](*take(entry[1])))
                 continue
-            buf, start, dims = entry
-            src = W if buf == "f" else I
-            out.append(src[start:start + int(np.prod(dims))].reshape(dims))
+            buf, start, stop, dims = entry
+            out.append((W if buf == "f" else I)[start:stop].reshape(dims))
         return out
 
     return take(plan), o, oi
@@ -696,15 +695,18 @@ def plant_step(P, D, q_imp, v_imp, all_free, contact_on):
                 omega += D.a[n] * remaining
                 st[ST_EXHAUSTED] += 1.0
                 remaining = 0.0
-    # stuck clutches stay exactly at zero slip (removes rounding drift); slipping ones' torque at the end
-    for c in range(2 * n):
-        k = P.jk[c]
-        if P.free[k] != 0 and D.cs[c, CS_MODE] == 0.0:
-            D.v[k] = P.beta[c] * omega + D.u_in[c]
-    for c in range(2 * n):
-        k = P.jk[c]
-        if P.free[k] != 0 and D.cs[c, CS_MODE] != 0.0:
-            D.cs[c, CS_TORQUE] = D.cs[c, CS_MODE] * D.cs[c, CS_TM] + P.kb[c] * (P.beta[c] * omega + D.u_in[c] - D.v[k])
+    # stuck clutches stay exactly at zero slip (removes rounding drift); then, with the joint's speed so
+    # set, the slipping ones' torque at the end (joint k's clutches are 2k and 2k + 1)
+    for k in range(n):
+        if P.free[k] == 0:
+            continue
+        for c in (2 * k, 2 * k + 1):
+            if D.cs[c, CS_MODE] == 0.0:
+                D.v[k] = P.beta[c] * omega + D.u_in[c]
+        for c in (2 * k, 2 * k + 1):
+            if D.cs[c, CS_MODE] != 0.0:
+                D.cs[c, CS_TORQUE] = D.cs[c, CS_MODE] * D.cs[c, CS_TM] + P.kb[c] * (P.beta[c] * omega + D.u_in[c]
+                                                                                    - D.v[k])
     st[ST_OMEGA] = omega
     st[ST_T] += dt
     if contact_on:
