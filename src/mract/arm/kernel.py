@@ -267,6 +267,7 @@ DATA_SPEC = (
     ("hi", "f", "nc"), ("lam", "f", "nc"), ("mw", "f", "n + 1, nc"), ("low", "f", "n, n"), ("col", "f", "n"),
     ("tw", "f", "3, n"), ("lcp_f", "f", "nc + 3, nc"), ("stuck", "i", "nc"), ("idx", "i", "n"),
     ("lcp_i", "i", "4, nc"), ("cw:cw", "", ""))
+_SPEC_SIZES = (N_CP, N_CS, N_GP, N_GS, N_TP, N_TPJ, N_TS)  # imported for the specs' shapes (read by name)
 PLANT_SCALARS = ("n", "log_every", "want_lambda", "ctrl", "spt", "every_step")
 _NESTED = {"chain": (rigid.Chain, CHAIN_SPEC), "cw": (rigid.ChainWork, CHAIN_WORK_SPEC)}
 
@@ -298,8 +299,7 @@ def _layout_source(fname, spec, tuple_name, scalars, i0):
         names = []
         for name, buf, shape in spec:
             if ":" in name:
-                kind, field = name.split(":")
-                cls, sub = _NESTED[kind]
+                cls, sub = _NESTED[name.split(":")[0]]
                 args = emit(sub)
                 var = f"_v{count[0]}"
                 count[0] += 1
@@ -322,8 +322,8 @@ def _layout_source(fname, spec, tuple_name, scalars, i0):
 
 _model_scalars = ("n", "I[I_LOG_EVERY]", "I[I_LAMBDA] != 0", "I[I_CTRL] != 0", "I[I_SPT]", "I[I_EVERY_STEP] != 0")
 _scope = dict(globals(), Chain=rigid.Chain, ChainWork=rigid.ChainWork)
-exec(_layout_source("_model_layout", MODEL_SPEC, "Plant", _model_scalars, "N_I"), _scope)
-exec(_layout_source("_data_layout", DATA_SPEC, "Data", (), "0"), _scope)
+exec(_layout_source("_model_layout", MODEL_SPEC, "Plant", _model_scalars, "N_I"), _scope)  # noqa: S102 - our spec
+exec(_layout_source("_data_layout", DATA_SPEC, "Data", (), "0"), _scope)  # noqa: S102 - our spec
 _model_layout = njit(cache=False, inline="always")(_scope["_model_layout"])
 _data_layout = njit(cache=False, inline="always")(_scope["_data_layout"])
 
@@ -347,7 +347,7 @@ def _plan(spec, n, i0):
                     cls, sub = _NESTED[name.split(":")[0]]
                     out.append((cls, lay(sub)))
                     continue
-                dims = tuple(int(eval(d, env)) for d in shape.split(","))  # noqa: S307 - the specs above
+                dims = tuple(int(eval(d, env)) for d in shape.split(","))  # the specs above, not input
                 size = int(np.prod(dims))
                 if buf == "f":
                     out.append(("f", o, o + size, dims))
