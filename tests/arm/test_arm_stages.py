@@ -35,9 +35,18 @@ def _chain(model):
 
 
 @pytest.mark.parametrize("mass_error", [0.0, 0.3])
-def test_rigid_terms_match_pinocchio(mass_error):
+@pytest.mark.parametrize("plain", [True, False])
+def test_rigid_terms_match_pinocchio(mass_error, plain):
     model = ArmModel(load_arm("cobot-5dof"), mass_error=mass_error)
+    if not plain:  # rotated joint placements (the general path of `kinematics`), in Pinocchio's model too
+        pin = model.pin
+        for i, angle in ((2, 0.4), (4, -0.7)):
+            place = model.model.jointPlacements[i]
+            rot = pin.utils.rotate("x", angle) @ pin.utils.rotate("z", 0.5 * angle)
+            model.model.jointPlacements[i] = pin.SE3(rot, place.translation.copy())
+        model.data = model.model.createData()
     ch, wk = _chain(model)
+    assert bool(ch.plain.all()) == plain
     n = model.n
     rng = np.random.default_rng(3)
     M, h, g, p, J = np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(3), np.zeros((3, n))

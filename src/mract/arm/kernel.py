@@ -230,7 +230,8 @@ def _lambda_max(M, jp, n, work):
 # A field "chain:NAME" / "cw:NAME" is a nested `rigid.Chain` / `rigid.ChainWork` of that layout.
 CHAIN_SPEC = (("parent", "i", "n"), ("axis", "f", "n, 3"), ("rot", "f", "n, 3, 3"), ("trans", "f", "n, 3"),
               ("mass", "f", "n"), ("hcom", "f", "n, 3"), ("inertia", "f", "n, 3, 3"), ("armature", "f", "n"),
-              ("gravity", "f", "3"), ("tool_rot", "f", "3, 3"), ("tool_trans", "f", "3"), ("tool_joint", "i", "1"))
+              ("gravity", "f", "3"), ("tool_rot", "f", "3, 3"), ("tool_trans", "f", "3"), ("tool_joint", "i", "1"),
+              ("plain", "i", "n"))
 CHAIN_WORK_SPEC = (("rl", "f", "n, 3, 3"), ("orot", "f", "n, 3, 3"), ("opos", "f", "n, 3"), ("w", "f", "n, 3"),
                    ("v", "f", "n, 3"), ("aw", "f", "n, 3"), ("av", "f", "n, 3"), ("fn", "f", "n, 3"),
                    ("ff", "f", "n, 3"))

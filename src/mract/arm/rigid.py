@@ -30,8 +30,10 @@ from mract.errors import InputError
 
 # the tree's arrays (`chain_arrays`), n joints: parent index (-1: the base), unit axis in the joint frame,
 # placement in the parent joint's frame (rotation, translation), body mass, first moment m c and
-# rotational inertia about the joint origin, armature; gravity (3); tool placement in its joint's frame
-Chain = namedtuple("Chain", "parent axis rot trans mass hcom inertia armature gravity tool_rot tool_trans tool_joint")
+# rotational inertia about the joint origin, armature; gravity (3); tool placement in its joint's frame;
+# per joint 1 where the placement's rotation is the identity (R_i = Rot(a_i, q_i), the product skipped)
+Chain = namedtuple("Chain", "parent axis rot trans mass hcom inertia armature gravity tool_rot tool_trans tool_joint "
+                            "plain")
 # work of one evaluation: local rotations, world rotations and origins, spatial velocity (w, v), spatial
 # acceleration (aw, av), force (n, f) per joint
 ChainWork = namedtuple("ChainWork", "rl orot opos w v aw av fn ff")
@@ -74,6 +76,7 @@ def chain_arrays(pin_model, tool_frame: int) -> dict:
     out["tool_rot"] = np.asarray(frame.placement.rotation, dtype=float).copy()
     out["tool_trans"] = np.asarray(frame.placement.translation, dtype=float).copy()
     out["tool_joint"] = int(frame.parentJoint) - 1
+    out["plain"] = np.array([np.array_equal(r, np.eye(3)) for r in out["rot"]], dtype=np.int64)
     return out
 
 
@@ -95,6 +98,11 @@ def kinematics(ch, wk, q, n, world):
         r00, r01, r02 = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
         r10, r11, r12 = t * ay * ax + s * az, c + t * ay * ay, t * ay * az - s * ax
         r20, r21, r22 = t * az * ax - s * ay, t * az * ay + s * ax, c + t * az * az
+        if ch.plain[k] != 0:  # exactly the product with the identity
+            wk.rl[k, 0, 0], wk.rl[k, 0, 1], wk.rl[k, 0, 2] = r00, r01, r02
+            wk.rl[k, 1, 0], wk.rl[k, 1, 1], wk.rl[k, 1, 2] = r10, r11, r12
+            wk.rl[k, 2, 0], wk.rl[k, 2, 1], wk.rl[k, 2, 2] = r20, r21, r22
+            continue
         for i in range(3):
             p0, p1, p2 = ch.rot[k, i, 0], ch.rot[k, i, 1], ch.rot[k, i, 2]
             wk.rl[k, i, 0] = p0 * r00 + p1 * r10 + p2 * r20
