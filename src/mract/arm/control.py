@@ -89,8 +89,9 @@ class JointTracker:
     clip(K_i int e' dt, +-lim): with K_p = 0 the PI velocity loop of the 1-DOF experiments
     (`mract.control.controllers.antagonistic_velocity`).
 
-    It runs compiled inside the arm kernel (`tracker_tick`); per tick the loop hands it g(q_enc) and
-    M(q_enc) from its model (Pinocchio) and the reference sampled at the tick.
+    It runs compiled inside the arm kernel (`tracker_tick`); per tick the kernel hands it g(q_enc) and
+    M(q_enc) from its model's tree (`arm.rigid` on the tree read from its Pinocchio model, so with its
+    `model_error`) and the reference sampled at the tick.
     """
 
     def __init__(self, cfg: ArmConfig, reference: Callable, motor_rpm: float, *, i_max_a=None,
