@@ -37,7 +37,7 @@ from numba import njit
 from mract.arm import rigid
 from mract.arm.control import N_TP, N_TPJ, N_TS, TP_GRAVITY, TP_MOTOR, TP_SCALED, tracker_tick
 from mract.arm.lcp import solve_box_lcp
-from mract.sim.kernels import field_chain_step, kinematic_clutch_torque
+from mract.sim.kernels import field_chain_settles, kinematic_clutch_torque
 from mract.sim.layout import CS_I, CS_MODE, CS_TM, CS_TORQUE, GS_QIN, N_CP, N_CS, N_GP, N_GS
 
 # arm state st[*]
@@ -258,6 +258,8 @@ DATA_SPEC = (
     # state
     ("q", "f", "n"), ("v", "f", "n"), ("st", "f", "N_STD"), ("cs", "f", "nc, N_CS"), ("gsj", "f", "n, N_GS"),
     ("acc", "f", "n, 2"), ("lam_warm", "f", "nc"), ("ts", "f", "N_TS, n"), ("q_enc", "f", "n"),
+    # per clutch: its field chain reached a fixed point under the command i_last (steps skipped until it changes)
+    ("settled", "i", "nc"), ("i_last", "f", "nc"),
     # the controller's outputs and the external torque, held over a tick
     ("tau_ext", "f", "n"), ("u_in", "f", "nc"), ("i_cmd", "f", "nc"), ("w_ref", "f", "1"),
     # the model terms of the last refresh: plant M, h, M^-1, tool point and Jacobian at q0; controller g, M
@@ -470,8 +472,11 @@ def motor_stage(P, D, omega, dt):
     for c in range(nc):
         if P.tmfix[c] >= 0.0:
             D.cs[c, CS_TM] = P.tmfix[c]
-        else:
-            field_chain_step(P.cp, D.cs, c, D.i_cmd[c], dt, None, None)
+        elif D.settled[c] == 0 or D.i_cmd[c] != D.i_last[c]:
+            # a step that left the chain's state unchanged would write the same numbers again at the same
+            # command (`sim.kernels.field_chain_settles`): skipped until the command changes, bit for bit
+            D.settled[c] = field_chain_settles(P.cp, D.cs, c, D.i_cmd[c], dt, None, None)
+            D.i_last[c] = D.i_cmd[c]
     st = D.st
     if P.mp[MP_SOURCE] == 0.0:
         err = D.w_ref[0] - omega
