@@ -97,8 +97,6 @@ typedef struct {
     int32_t u_h[6];            /* u_h[j] = T_s(t-j) */
     mract_fx_pid pid;
     mract_fx_shift sh_u, sh_h[4], sh_ts, sh_arx; /* set up by init */
-    int32_t bq[6];             /* set up by init: bq[nk + j] = arx_b[j] (j < nb), else 0 */
-    int32_t naq[4];            /* set up by init: naq[j] = -arx_a[j] (j < na), else 0 */
     int32_t ready;             /* 1 after a successful init */
 } mract_fx_paper_a;
 

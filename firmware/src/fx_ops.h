@@ -51,14 +51,6 @@ static inline int64_t fx_rs(int64_t x, mract_fx_shift sh)
     return (int64_t)(((uint64_t)(uint32_t)((int32_t)hi >> sh.s) << 32) | lo);
 }
 
-/* rshr(x, s) of a value whose result and x + 2^(s-1) fit 32 bits (the caller's range argument):
- * the same result as fx_rs in 32-bit arithmetic */
-static inline int32_t fx_rs32(int32_t x, mract_fx_shift sh)
-{
-    if (sh.s <= 0) return x * (int32_t)sh.k;
-    return (x + (int32_t)sh.k - (int32_t)(x < 0)) >> sh.s;
-}
-
 static inline int32_t fx_sat18(int64_t x)
 {
     /* a value that fits 32 bits is clamped in 32-bit arithmetic (one SSAT on Cortex-M) */

@@ -75,13 +75,6 @@ int mract_fx_paper_a_init(mract_fx_paper_a *s, const mract_fx_paper_a_params *p)
     }
     s->sh_ts = fx_shift_make(p->poly_f[0] - MRACT_FX_TQ_FRAC);
     s->sh_arx = fx_shift_make(p->arx_f);
-    {
-        int j;
-        /* the ARX sums over fixed lengths (6 inputs, 4 outputs) with zeros outside the orders: the
-         * same products, no loops at run time */
-        for (j = 0; j < 6; ++j) s->bq[j] = (j >= p->arx_nk && j < p->arx_nk + p->arx_nb) ? p->arx_b[j - p->arx_nk] : 0;
-        for (j = 0; j < 4; ++j) s->naq[j] = j < p->arx_na ? -p->arx_a[j] : 0;
-    }
     s->ready = 1;
     return mract_fx_paper_a_reset(s);
 }
@@ -103,40 +96,30 @@ static int32_t static_torque(const mract_fx_paper_a *s, int32_t hall_code)
     h = fx_sat18(p->poly_c[2] + fx_rs((int64_t)h * u, s->sh_h[2]));
     h = fx_sat18(p->poly_c[1] + fx_rs((int64_t)h * u, s->sh_h[1]));
     h = fx_sat18(p->poly_c[0] + fx_rs((int64_t)h * u, s->sh_h[0]));
-    /* |h| < 2^17 and sh_ts = poly_f[0] - 12 in -12..18: h 2^12 and h + 2^17 fit 32 bits */
-    ts = fx_sat18(fx_rs32(h, s->sh_ts));
+    ts = fx_sat18(fx_rs(h, s->sh_ts));
     return (p->poly_odd && x < 0) ? fx_sat18(-(int64_t)ts) : ts;
 }
 
-/* steps 7-10: ARX in free run: sum_j b_j T_s(t-nk-j) - sum_j a_j T^(t-1-j) over the orders, as fixed-length
- * sums of the coefficients init spread out (bq, naq: zero outside the orders); |each product| < 2^35,
- * ten of them < 2^39, exact in int64 like the spec's sum */
+/* steps 7-10: ARX in free run */
 static int32_t arx(mract_fx_paper_a *s, int32_t ts)
 {
-    const int32_t u1 = s->u_h[0], u2 = s->u_h[1], u3 = s->u_h[2], u4 = s->u_h[3], u5 = s->u_h[4];
-    const int32_t y0 = s->y_h[0], y1 = s->y_h[1], y2 = s->y_h[2], y3 = s->y_h[3];
-    int64_t acc = (int64_t)s->bq[0] * ts;
+    const mract_fx_paper_a_params *p = &s->p;
+    int64_t acc = 0;
     int32_t t_hat;
-    acc += (int64_t)s->bq[1] * u1;
-    acc += (int64_t)s->bq[2] * u2;
-    acc += (int64_t)s->bq[3] * u3;
-    acc += (int64_t)s->bq[4] * u4;
-    acc += (int64_t)s->bq[5] * u5;
-    acc += (int64_t)s->naq[0] * y0;
-    acc += (int64_t)s->naq[1] * y1;
-    acc += (int64_t)s->naq[2] * y2;
-    acc += (int64_t)s->naq[3] * y3;
-    s->u_h[5] = u5;
-    s->u_h[4] = u4;
-    s->u_h[3] = u3;
-    s->u_h[2] = u2;
-    s->u_h[1] = u1;
+    int j;
+    s->u_h[5] = s->u_h[4];
+    s->u_h[4] = s->u_h[3];
+    s->u_h[3] = s->u_h[2];
+    s->u_h[2] = s->u_h[1];
+    s->u_h[1] = s->u_h[0];
     s->u_h[0] = ts;
+    for (j = 0; j < p->arx_nb; ++j) acc += (int64_t)p->arx_b[j] * s->u_h[p->arx_nk + j];
+    for (j = 0; j < p->arx_na; ++j) acc -= (int64_t)p->arx_a[j] * s->y_h[j];
     t_hat = fx_sat18(fx_rs(acc, s->sh_arx));
-    if (s->p.arx_na > 0) {
-        s->y_h[3] = y2;
-        s->y_h[2] = y1;
-        s->y_h[1] = y0;
+    if (p->arx_na > 0) {
+        s->y_h[3] = s->y_h[2];
+        s->y_h[2] = s->y_h[1];
+        s->y_h[1] = s->y_h[0];
         s->y_h[0] = t_hat;
     }
     return t_hat;
@@ -150,7 +133,7 @@ int mract_fx_paper_a_step(mract_fx_paper_a *s, int32_t hall_code, int32_t t_ref,
     t_hat = arx(s, ts);
     out->t_s = ts;
     out->t_hat = t_hat;
-    out->i_cmd = fx_pid_step_w(&s->pid, fx_sat18(t_ref), t_hat, 0, 18); /* the stage inlined at width 18 */
+    out->i_cmd = fx_pid_step(&s->pid, fx_sat18(t_ref), t_hat, 0);
     return MRACT_FX_OK;
 }
 
