@@ -1,6 +1,8 @@
 // Paper A's torque controller core, docs/fixed-point.md section 2, on ONE shared datapath:
-// a microprogram of one operation per clk drives a single 18 x 18 multiplier, one rounding
-// shifter (fx_rshr), one adder and one saturation unit (fx_sat):
+// a microprogram of operations drives a single 18 x 18 multiplier, one rounding shifter
+// (fx_rshr), one adder and one saturation unit (fx_sat); each operation runs in phases of one clk
+// with a register after each (FETCH, MUL, SHIFT, EXEC, WRITE; see `ph`), so that every path is
+// single-cycle at the board's 50 MHz:
 //
 //   p = A B                        A: coefficient (parameter RAM), u, or 1
 //   X = p | acc                    R = rshr(X, s_op)  (or floor, or without the borrow)
@@ -11,7 +13,7 @@
 // with fx_rshr's t and c, ADD - R = floor((2 ADD + 1 + ~t + ~c) / 2), ADD + ~R (only at
 // s = 0, c = 0) = floor((2 ADD + ~t) / 2).
 //
-// Program (one clk each; n_b = arx_nb, n_a = arx_na):
+// Program (n_b = arx_nb, n_a = arx_na):
 //   U      u   = min(|rshr(x u_gain, u_shift)|, 65536)   (rshr is odd: = rshr(|x| u_gain, .))
 //   LDH    h   = c4
 //   H3..H0 h   = sat18(c_j + rshr(h u, 16 + f_{j+1} - f_j))
@@ -33,8 +35,10 @@
 //
 // P enters u without its sat40 (spec step 15): u only feeds the clamp, and whenever sat40 would
 // act |u| > 2^38 exceeds both limits on the same side either way, so every output is the same.
-// Latency: 7 + nb + na + 15 clks from the edge that samples `start` to the one that raises
-// `done` (26 for dasa-hall's na = nb = 2, 30 at na = nb = 4).
+// Latency: 63 + 3 (nb + na) clks from the edge that samples `start` to the one that raises
+// `done` (75 for dasa-hall's na = nb = 2, 87 at na = nb = 4: 1.74 us at 50 MHz): the sum of the
+// operations' phases (5 for H3..H0 and TS; 4 for U, DLO, DKD, II, PP; 3 for the ARX products, DHI
+// and ARXO; 2 for DR and ICMD; 1 for LDH, IS, UD and the limit compares).
 //
 // Control: each operation's control word sits in a block ROM (`ucode`) read at the next
 // operation's address, so the datapath's selects and load enables come straight from the ROM's
@@ -198,7 +202,8 @@ module fx_core #(
                        F_ADDK = 41, F_ADDC = 42, F_SUB = 43, F_CIN0 = 45, F_ROFF = 46, F_SWE = 47,
                        F_SL = 48, F_CAB = 52, F_LU = 53, F_LACC = 54, F_LACCS = 55,
                        F_LIN = 56, F_LTS = 57, F_LARX = 58, F_LD = 59, F_LAB = 60, F_LBL = 61,
-                       F_LICM = 62, F_LEND = 63, F_LDLO = 64;
+                       F_LICM = 62, F_LEND = 63, F_LDLO = 64, F_LE = 65,
+                       F_PM = 66, F_PS = 67, F_PW = 68;
 
     function [CW-1:0] ucode;              // the control word of operation `op`
         input [4:0] op;
@@ -212,13 +217,13 @@ module fx_core #(
         reg       atk;
         reg [3:0] shid;
         reg xacc, xicm, half, dr, addk, addc, cin0, roff, swe, cab;
-        reg lu, lacc, laccs, lin, lts, larx, ld, lab, lbl, licm, lend, ldlo;
+        reg lu, lacc, laccs, lin, lts, larx, ld, lab, lbl, licm, lend, ldlo, le, pm, ps, pw;
         begin
             nx = op + 5'd1; br = BR_NEXT; cn = 6'd0; ma = MA_CQ; mb = MB_S; xacc = 1'b0; xicm = 1'b0;
             shid = S0; half = 1'b1; dr = 1'b0; add = AD_0; addk = 1'b0; addc = 1'b0; sub = SB_NO;
             cin0 = 1'b0; roff = 1'b0; swe = 1'b0; sl = SL_H; pra = PR_I; cab = 1'b0;
             lu = 1'b0; lacc = 1'b0; laccs = 1'b0; lin = 1'b0; lts = 1'b0; larx = 1'b0; ld = 1'b0;
-            lab = 1'b0; lbl = 1'b0; licm = 1'b0; lend = 1'b0; ldlo = 1'b0;
+            lab = 1'b0; lbl = 1'b0; licm = 1'b0; lend = 1'b0; ldlo = 1'b0; le = 1'b0;
             case (op)
                 IDLE: begin br = BR_IDLE; cn = 6'd2; end                          // next: U (u_gain)
                 FILL: begin br = BR_FILL; add = AD_CQ; roff = 1'b1; swe = 1'b1; sl = SL_FILL; end
@@ -235,7 +240,7 @@ module fx_core #(
                 ARXO: begin cn = 6'd35; xacc = 1'b1; shid = SAF; swe = 1'b1; sl = SL_YW; larx = 1'b1; end
                 DLO:  begin cn = 6'd35; mb = MB_DLO; pra = PR_D; shid = S16; half = 1'b0; lacc = 1'b1;
                             ldlo = 1'b1; end
-                DHI:  begin mb = MB_DHI; pra = PR_D; add = AD_ACC; lacc = 1'b1; end
+                DHI:  begin mb = MB_DHI; pra = PR_D; add = AD_ACC; lacc = 1'b1; le = 1'b1; end
                 DR:   begin cn = 6'd33; xacc = 1'b1; shid = S1; dr = 1'b1; lacc = 1'b1; end
                 DKD:  begin cn = 6'd31; mb = MB_DY; shid = SKD; add = AD_ACC; sub = SB_YES; ld = 1'b1; end
                 II:   begin mb = MB_E; shid = SKI; lacc = 1'b1; laccs = SAT_II; end
@@ -253,10 +258,15 @@ module fx_core #(
                 default: begin nx = IDLE; br = BR_IDLE; end
             endcase
             mbh = 7'd1 << mb;
+            // its phases: FETCH and MUL where it multiplies (not on acc, not the limit's constant
+            // product, not a bare coefficient), SHIFT where its amount is not 0, EXEC always
+            pm = !(xacc || roff || mb == MB_LIM || br == BR_IDLE);
+            ps = shid != S0;
+            pw = swe && !roff;            // WRITE: the saturation to 18 bits on the registered sum
             adh = {add == AD_P && pra == PR_D, add == AD_P && pra == PR_IN, add == AD_P && pra == PR_I,
                    add == AD_ACC, add == AD_CQ};
             atk = add == AD_P && pra == PR_TK;
-            ucode = {7'd0, ldlo, lend, licm, lbl, lab, ld, larx, lts, lin, laccs, lacc, lu, cab, 1'b0, sl,
+            ucode = {3'd0, pw, ps, pm, le, ldlo, lend, licm, lbl, lab, ld, larx, lts, lin, laccs, lacc, lu, cab, 1'b0, sl,
                      swe, roff, cin0, sub, addc, addk, atk, adh, dr, half, FIXED != 0 ? stages(shid) : 4'd0,
                      shid, xicm, xacc, mbh, ma, cn, br, nx};
         end
@@ -277,9 +287,18 @@ module fx_core #(
 
     reg  [CW-1:0] ctl;                    // the control word of the operation in progress
     wire [2:0]  br   = ctl[F_BR +: 3];
-    wire [1:0]  sel_ma = ctl[F_MA +: 2], sel_sub = ctl[F_SUB +: 2];
+    // the fields the adder's operands depend on, also in flip-flops (loaded with ctl from the
+    // program as logic): the block ROM's clock-to-out is then off the EXEC path
+    localparam integer F_LIM = F_MBH + 6;                 // mbh[MB_LIM]
+    localparam [CW-1:0] FAST = ({{(CW-5){1'b0}}, 5'h1f} << F_ADH) | ({{(CW-2){1'b0}}, 2'h3} << F_SUB)
+                             | ({{(CW-1){1'b0}}, 1'b1} << F_ATK) | ({{(CW-1){1'b0}}, 1'b1} << F_ADDK)
+                             | ({{(CW-1){1'b0}}, 1'b1} << F_ADDC) | ({{(CW-1){1'b0}}, 1'b1} << F_CIN0)
+                             | ({{(CW-1){1'b0}}, 1'b1} << F_ROFF) | ({{(CW-1){1'b0}}, 1'b1} << F_PS)
+                             | ({{(CW-1){1'b0}}, 1'b1} << F_XACC) | ({{(CW-1){1'b0}}, 1'b1} << F_LIM);
+    wire [CW-1:0] ctl_x;
+    wire [1:0]  sel_ma = ctl[F_MA +: 2], sel_sub = ctl_x[F_SUB +: 2];
     wire [6:0]  mbh  = ctl[F_MBH +: 7];
-    wire [4:0]  adh  = ctl[F_ADH +: 5];
+    wire [4:0]  adh  = ctl_x[F_ADH +: 5];
     wire [2:0]  sl   = ctl[F_SL +: 3];
     wire [3:0]  shid = ctl[F_SHID +: 4];
 
@@ -297,6 +316,34 @@ module fx_core #(
 `else
     wire       ini = (init || ipend) && !in_upd;
 `endif
+    // the phases of an operation, one clk each, with a register after each: FETCH (the operands
+    // into ma_q / mb_q) and MUL (the product into p_q) where it multiplies, SHIFT (the rounding
+    // shifter's t and c into t_q / c_q) where its amount is not 0, EXEC (the add: the sum into
+    // y_q, the result into its register) always, WRITE (sat18 of y_q into the signal RAM, T_s,
+    // T^) where it writes an 18-bit signal; IDLE, FILL, LDH, IS, UD and the limit compares are EXEC
+    // only. `ex`: the last phase, which loads the results and moves the program on.
+    localparam [2:0] PH_F = 3'd0, PH_M = 3'd1, PH_S = 3'd2, PH_E = 3'd3, PH_W = 3'd4;
+    function [95:0] first_phases;         // the first phase of each operation, 3 bits per op
+        input integer n;
+        integer i;
+        reg [CW-1:0] w;
+        begin
+            first_phases = 96'd0;
+            for (i = 0; i < n; i = i + 1) begin
+                w = ucode(i[4:0]);
+                first_phases[3*i +: 3] = w[F_PM] ? PH_F : (w[F_PS] ? PH_S : PH_E);
+            end
+        end
+    endfunction
+    localparam [95:0] FIRST_PH = first_phases(32);
+    reg  [2:0] ph;
+    wire       ex  = ctl[F_PW] ? ph == PH_W : ph == PH_E;
+    wire       adv = ex || rst || ini;
+    always @(posedge clk) begin
+        if (adv)                           ph <= FIRST_PH[3*pc_n +: 3];
+        else if (ph == PH_M && !ctl[F_PS]) ph <= PH_E;
+        else                               ph <= ph + 3'd1;
+    end
 
     wire [1:0] nb1 = arx_nb[1:0] - 2'd1;  // nb - 1 (nb 1..4)
     wire [1:0] na1 = arx_na[1:0] - 2'd1;
@@ -318,7 +365,25 @@ module fx_core #(
         if (ini) pc_n = FILL;
         if (rst) pc_n = IDLE;
     end
-    always @(posedge clk) ctl <= rom[pc_n];
+    always @(posedge clk) if (adv) ctl <= rom[pc_n];
+    function [31:0] column;               // bit b of every control word: a 32-entry table
+        input integer b;
+        integer i;
+        for (i = 0; i < 32; i = i + 1) column[i] = PROGRAM[i*CW + b];
+    endfunction
+    genvar fb;
+    generate
+        for (fb = 0; fb < CW; fb = fb + 1) begin : fast_bits
+            if (FAST[fb]) begin : on
+                localparam [31:0] COL = column(fb);
+                reg q;
+                always @(posedge clk) if (adv) q <= COL[pc_n];
+                assign ctl_x[fb] = q;
+            end else begin : off
+                assign ctl_x[fb] = 1'b0;
+            end
+        end
+    endgenerate
 
     // ---- coefficient RAM (block RAM), read one clk ahead: cq is the word of the next operation
     reg  [17:0] cmem [0:63];
@@ -334,7 +399,7 @@ module fx_core #(
     end
     always @(posedge clk) begin
         if (we) cmem[addr] <= wdata[17:0];
-        cq <= cmem[caddr];
+        if (adv) cq <= cmem[caddr];
     end
 
     // ---- signals: input history ring (slots 0-7), output history ring (8-11), one address for
@@ -362,7 +427,7 @@ module fx_core #(
     reg  [16:0]        u;
     reg  signed [17:0] xs18;              // x = code - code0, |x| < 2^16
     reg                xneg, started, lo_nz;
-    reg  signed [17:0] r, e, dy;
+    reg  signed [17:0] r, e, dy, t_prev;
     reg  signed [W-1:0] acc;
 
     // step 1-2 at start: clamp the code to 0 .. 2^adc_bits - 1, x = code - code0; the reference to s18
@@ -373,7 +438,8 @@ module fx_core #(
     fx_sat #(.IW(32), .OW(18)) u_sat_ref (.x(t_ref), .y(r_sat));
 
     // ---- the datapath
-    reg  signed [17:0] ma, mb;
+    reg  signed [17:0] ma, mb, ma_q, mb_q;
+    reg  signed [35:0] p_q;
     always @* begin
         case (sel_ma)
             MA_U:    ma = $signed({1'b0, u});
@@ -389,18 +455,29 @@ module fx_core #(
     // every clk): any product with |p| <= |A| 2^17, which every real one meets (|B| <= 2^17);
     // exact for the limits' constant B = 2^14
     (* anyseq *) wire signed [35:0] f_prod;
-    wire        [17:0] f_ma = ma[17] ? -ma : ma;
+    wire        [17:0] f_ma = ma_q[17] ? -ma_q : ma_q;
     wire        [35:0] f_pm = f_prod[35] ? -f_prod : f_prod;
+    wire        [17:0] f_maq = f_ma;
+    wire        [35:0] f_qm = p_q[35] ? -p_q : p_q;
     always @* assume(f_pm <= {f_ma, 17'd0} && !(f_prod[35] && f_prod[34:0] == 35'd0));
-    wire signed [35:0]  prod   = mbh[MB_LIM] ? {{4{ma[17]}}, ma, 14'd0} : f_prod;
+    wire signed [35:0]  prod   = mbh[MB_LIM] ? {{4{ma_q[17]}}, ma_q, 14'd0} : f_prod;
 `else
-    wire signed [35:0]  prod   = ma * mb;
+    wire signed [35:0]  prod   = ma_q * mb_q;
 `endif
-    wire signed [WS-1:0] prod_s = {{(WS-35){prod[35]}}, prod[34:0]};
+    // FETCH -> MUL -> SHIFT / EXEC: the operands and the product in registers (the sources of ma /
+    // mb hold still through an operation, so they load every clk; the product in MUL)
+    always @(posedge clk) begin
+        ma_q <= ma;
+        mb_q <= mb;
+        if (ph == PH_M) p_q <= prod;
+    end
+    // the limit's product i_lim 2^14 needs no multiplier
+    wire signed [35:0]  p_op   = ctl_x[F_LIM] ? {{4{cq[17]}}, cq, 14'd0} : p_q;
+    wire signed [WS-1:0] prod_s = {{(WS-35){p_op[35]}}, p_op[34:0]};
     wire                clamped = above | below;
     wire                xacc = ctl[F_XACC] || (ctl[F_XICM] && !clamped);
     wire signed [WS-1:0] xs = xacc ? acc[WS-1:0] : prod_s;
-    wire                xs_sign = xacc ? acc[W-1] : prod[35];
+    wire                xs_sign = xacc ? acc[W-1] : p_op[35];
     wire [W-WS:0]       acc_top = acc[W-1:WS-1];
     wire                ovf = xacc && !(&acc_top || !(|acc_top));
 
@@ -414,24 +491,38 @@ module fx_core #(
     fx_rshr #(.W(WS), .SW(7), .LEFT(FIXED == 0 ? 1 : 0), .BIG({25'd0, BIG})) u_rshr (
         .x(xs), .s(sh), .stg(ctl[F_STG +: 4]), .half(ctl[F_HALF]), .negb(negb), .y(y_rshr), .t(t), .c(c));
 
+    // SHIFT -> EXEC: t and c in registers; an operation without SHIFT (amount 0) has t = 2 x, c = 0
+    reg  signed [WS:0] t_q;
+    reg                c_q, sign_q;
+    always @(posedge clk) begin
+        t_q    <= t;
+        c_q    <= c;
+        sign_q <= xs_sign;
+    end
+    // (the source by the operation alone: acc for IS / UD, the limit's product, else p_q)
+    wire signed [WS-1:0] xs_e = ctl_x[F_XACC] ? acc[WS-1:0] : prod_s;
+    wire signed [WS:0] t_e = ctl_x[F_PS] ? t_q : {xs_e, 1'b0};
+    wire               c_e = ctl_x[F_PS] && c_q;
+
     // Y = ADD +- R, on 2 ADD + t + c (see the header)
     wire        xneg_sub = sel_sub == SB_XNEG ? xneg : (sel_sub == SB_ODD ? poly_odd & xneg : 1'b1);
     wire        sub   = sel_sub != SB_NO && xneg_sub;
-    wire        r_on  = !ctl[F_ROFF] && !(ctl[F_ADDC] && !clamped);
-    wire        negc  = sub && !ctl[F_CIN0];  // ADD - R (else ADD + ~R)
+    wire        r_on  = !ctl_x[F_ROFF] && !(ctl_x[F_ADDC] && !clamped);
+    wire        negc  = sub && !ctl_x[F_CIN0];  // ADD - R (else ADD + ~R)
     // the addend: coefficient, acc (not for the first B term), or a PID state (I or I' by tk at
     // CL1-CL3; none at CL3 when the command was clamped)
-    wire        p_on  = !(ctl[F_ADDC] && clamped);
-    wire        a_acc = adh[1] && !(ctl[F_ADDK] && k == 2'd0);
-    wire        a_i   = p_on && (adh[2] || (ctl[F_ATK] && !tk));
-    wire        a_in  = p_on && (adh[3] || (ctl[F_ATK] && tk));
+    wire        p_on  = !(ctl_x[F_ADDC] && clamped);
+    wire        a_acc = adh[1] && !(ctl_x[F_ADDK] && k == 2'd0);
+    wire        a_i   = p_on && (adh[2] || (ctl_x[F_ATK] && !tk));
+    wire        a_in  = p_on && (adh[3] || (ctl_x[F_ATK] && tk));
     wire        a_d   = p_on && adh[4];
     wire signed [W-1:0] add = ({W{adh[0]}} & {{(W-18){cq[17]}}, cq}) | ({W{a_acc}} & acc)
                             | ({W{a_i}} & {{(W-32){integ[31]}}, integ}) | ({W{a_in}} & {{(W-32){integ_n[31]}}, integ_n})
                             | ({W{a_d}} & {{(W-32){d[31]}}, d});
-    wire signed [W:0] t_w  = {{(W-WS+1){xs_sign}}, t[WS-1:0]};
+    wire              sign_e = ctl_x[F_PS] ? sign_q : (ctl_x[F_XACC] ? acc[W-1] : p_op[35]);
+    wire signed [W:0] t_w  = {{(W-WS+1){sign_e}}, t_e[WS-1:0]};
     wire signed [W:0] t_op = r_on ? (sub ? ~t_w : t_w) : {(W+1){1'b0}};
-    wire              cy   = r_on && (sub ? negc && !c : c);
+    wire              cy   = r_on && (sub ? negc && !c_e : c_e);
     wire signed [W:0] y2   = {add, negc && r_on} + t_op + {{W{1'b0}}, cy};
     wire signed [W-1:0] y  = y2[W:1];
 
@@ -439,7 +530,14 @@ module fx_core #(
     wire signed [17:0] y18;
     wire signed [31:0] y32;
     // (ovf flips a bit below the sign: the saturation then acts, by the sign, which is the sum's)
-    wire signed [W-1:0] y_s = {y[W-1], y[W-2] ^ ovf, y[W-3:0]};
+    // EXEC -> WRITE: the sum in y_q (with ovf), saturated to 18 bits in WRITE
+    reg  signed [W-1:0] y_q;
+    reg                 ovf_q;
+    always @(posedge clk) begin
+        y_q   <= y;
+        ovf_q <= ovf;
+    end
+    wire signed [W-1:0] y_s = {y_q[W-1], y_q[W-2] ^ ovf_q, y_q[W-3:0]};
     fx_sat #(.IW(W), .OW(18)) u_sat18 (.x(y_s), .y(y18));
     fx_sat #(.IW(W), .OW(32)) u_sat32 (.x(y), .y(y32));
     // sat18(-sat18(R)) for an odd polynomial at x < 0: the datapath forms sat18(-R), which only
@@ -447,17 +545,19 @@ module fx_core #(
     wire signed [17:0] ts_v = (FIXED == 0 && sub && y18 == -18'sd131072) ? -18'sd131071 : y18;
     wire        u_big = |y[W-1:17] | (y[16] & |y[15:0]);        // y > 65536 (y >= 0 here)
 
-    // the PID's measurement difference dy = sat18(T^ - y_prev) beside ARXO (T^ = y18, t_hat still
-    // y_prev), then its error e = sat18(T_ref - T^) beside DLO (t_hat = T^): one subtractor
-    wire signed [17:0] dif_a = ctl[F_LARX] ? y18 : r;
+    // the PID's measurement difference dy = sat18(T^ - y_prev) beside DLO (ARXO left T^ in t_hat,
+    // y_prev in t_prev), then its error e = sat18(T_ref - T^) beside DHI: one subtractor, on
+    // registers only
+    wire signed [17:0] dif_a = ctl[F_LDLO] ? t_hat : r;
+    wire signed [17:0] dif_b = ctl[F_LDLO] ? t_prev : t_hat;
     wire signed [17:0] dif;
-    fx_sat #(.IW(19), .OW(18)) u_sat_dif (.x({dif_a[17], dif_a} - {t_hat[17], t_hat}), .y(dif));
+    fx_sat #(.IW(19), .OW(18)) u_sat_dif (.x({dif_a[17], dif_a} - {dif_b[17], dif_b}), .y(dif));
     wire        take = above ? e[17] : (below ? (!e[17] && e != 18'sd0) : 1'b1);
 
     // the signal RAM's write
-    wire        s_we = ctl[F_SWE] && (sl != SL_YW || arx_na != 3'd0);
+    wire        s_we = ctl[F_SWE] && ex && (sl != SL_YW || arx_na != 3'd0);
     always @(posedge clk) begin
-        if (s_we) smem[s_a] <= ctl[F_LTS] ? ts_v : y18;
+        if (s_we) smem[s_a] <= ctl[F_ROFF] ? cq : (ctl[F_LTS] ? ts_v : y18);   // FILL, LDH: a word
     end
 
     assign busy = br != BR_IDLE;
@@ -472,7 +572,7 @@ module fx_core #(
     end
 
     // u = min(., 65536): the low bits' clear is their flip-flops' synchronous reset
-    wire        u_ld = ctl[F_LU] && !(rst || ini);
+    wire        u_ld = ctl[F_LU] && ex && !(rst || ini);
     always @(posedge clk) begin
         if (u_ld) u[16] <= u_big | y[16];
         if (u_ld && u_big) u[15:0] <= 16'd0;
@@ -480,8 +580,10 @@ module fx_core #(
     end
 
     always @(posedge clk) begin
-        k    <= k_n;
-        fc   <= fc_n;
+        if (adv) begin
+            k  <= k_n;
+            fc <= fc_n;
+        end
         done <= 1'b0;
         ipend <= !rst && (ipend || init) && in_upd;
         if (rst || ini) begin
@@ -500,27 +602,30 @@ module fx_core #(
         end else begin
             if (br == BR_FILL) pend <= pend | start;
             else if (br == BR_IDLE) pend <= 1'b0;
-            if (ctl[F_LACC])  acc <= (SAT_II && ctl[F_LACCS]) ? {{(W-32){y32[31]}}, y32} : y;
-            if (ctl[F_LDLO]) begin
-                lo_nz <= |prod[15:0];
-                e     <= dif;
+            if (ex) begin
+                if (ctl[F_LACC])  acc <= (SAT_II && ctl[F_LACCS]) ? {{(W-32){y32[31]}}, y32} : y;
+                if (ctl[F_LDLO]) begin
+                    lo_nz <= |p_q[15:0];
+                    dy    <= dif;
+                end
+                if (ctl[F_LE])    e <= dif;
+                if (ctl[F_LIN])   integ_n <= y32;
+                if (ctl[F_LTS]) begin
+                    t_s <= ts_v;
+                    pu  <= pu - 3'd1;
+                end
+                if (ctl[F_LARX]) begin
+                    t_hat   <= y18;
+                    t_prev  <= started ? t_hat : y18;     // dy = 0 in the first update after init
+                    started <= 1'b1;
+                    if (arx_na != 3'd0) py <= py - 2'd1;
+                end
+                if (ctl[F_LD])    d <= y32;
+                if (ctl[F_LAB])   above <= !y[W-1];
+                if (ctl[F_LBL])   below <= y[W-1];
+                if (ctl[F_LICM]) begin i_cmd <= y[17:0]; tk <= take; end
+                if (ctl[F_LEND]) begin integ <= y32; done <= 1'b1; end
             end
-            if (ctl[F_LIN])   integ_n <= y32;
-            if (ctl[F_LTS]) begin
-                t_s <= ts_v;
-                pu  <= pu - 3'd1;
-            end
-            if (ctl[F_LARX]) begin
-                t_hat   <= y18;
-                dy      <= started ? dif : 18'sd0;
-                started <= 1'b1;
-                if (arx_na != 3'd0) py <= py - 2'd1;
-            end
-            if (ctl[F_LD])    d <= y32;
-            if (ctl[F_LAB])   above <= !y[W-1];
-            if (ctl[F_LBL])   below <= y[W-1];
-            if (ctl[F_LICM]) begin i_cmd <= y[17:0]; tk <= take; end
-            if (ctl[F_LEND]) begin integ <= y32; done <= 1'b1; end
         end
     end
 
@@ -537,7 +642,9 @@ module fx_core #(
     always @(posedge clk) begin f_na <= arx_na; f_nb <= arx_nb; f_nk <= arx_nk; end
     always @* if (!f_init) assume(arx_na == f_na && arx_nb == f_nb && arx_nk == f_nk);
     reg  [4:0] f_pc;                      // the operation whose control word ctl holds
-    always @(posedge clk) f_pc <= pc_n;
+    always @(posedge clk) if (adv) f_pc <= pc_n;
+    // ph is one of the operation's phases (IDLE and FILL: EXEC)
+    wire f_phase_ok = ph == PH_E || (ph == PH_W ? ctl[F_PW] : (ph == PH_S ? ctl[F_PS] : (ph <= PH_M && ctl[F_PM])));
 `ifdef FORMAL_WIDTHS
     // widths: no value goes past its declared width. In every clk that loads a result, the adder's
     // W + 1 bits hold the exact sum (no wrap), u <= 65536 fits its 17 bits, i_cmd takes y whole
@@ -547,7 +654,7 @@ module fx_core #(
                               + $signed({{(W+3){1'b0}}, cy});
     reg  [5:0] f_ca;
     reg        f_uld;
-    always @(posedge clk) begin f_ca <= caddr; f_uld <= u_ld; end
+    always @(posedge clk) begin if (adv) f_ca <= caddr; f_uld <= u_ld; end
     always @* if (!f_init && f_ca != 6'd36 && f_ca != 6'd37) assume(cq != 18'h20000);
     wire f_ld = ctl[F_LACC] | ctl[F_LIN] | ctl[F_LD] | ctl[F_LU] | ctl[F_LARX] | ctl[F_LTS] | ctl[F_LICM]
               | ctl[F_LEND] | ctl[F_SWE] | ctl[F_LAB] | ctl[F_LBL];
@@ -575,39 +682,77 @@ module fx_core #(
         assert(f_pc <= CL3 && ctl == rom[f_pc]);
         if (f_pc == OB) assert({1'b0, k} < arx_nb); else if (f_pc == OA) assert({1'b0, k} < arx_na);
         if (f_bound[W-1] == 1'b0) assert(f_acc <= f_bound && acc != {1'b1, {(W-1){1'b0}}});
-        if (f_ld) assert(f_sum == $signed({{3{y2[W]}}, y2}));
+        if (f_ld && ph == PH_E) assert(f_sum == $signed({{3{y2[W]}}, y2}));
         if (f_uld) assert(u <= 17'd65536);      // as loaded by U
-        if (ctl[F_LICM]) assert(y[W-1:17] == {(W-17){y[17]}});
+        if (ctl[F_LICM] && ph == PH_E) assert(y[W-1:17] == {(W-17){y[17]}});
+        // the pipeline registers: the operands as fetched, the product within its bound, t and c
+        // as shifted
+        assert(f_phase_ok && ctl_x == (rom[f_pc] & FAST));
+        if (ctl[F_PM] && ph != PH_F) assert(ma_q == ma && mb_q == mb);
+        if (ctl[F_PM] && ph >= PH_S)
+            assert(f_qm <= {f_maq, 17'd0} && !(p_q[35] && p_q[34:0] == 35'd0));
+        if (ctl[F_PS] && ph >= PH_E) assert(t_q == t && c_q == c && sign_q == xs_sign);
+        // cq holds through an operation: only the limit compares hold a limit word (36, 37)
+        if (f_pc != IDLE && f_pc < C1) assert(f_ca != 6'd36 && f_ca != 6'd37);
     end
 `endif
 `ifdef FORMAL_DONE
     // start -> done within the bound: a start, at any clk, is followed by a done (its own, or that
-    // of the update it came during) within a fill, one clk and the longest update: 13 + 30 clks.
+    // of the update it came during) within a fill, one clk and the longest update: 13 + 87 clks
+    // (63 + 3 (na + nb) at na = nb = 4).
     // FORMAL_INIT: the same with an init (at most one) while it waits, 13 clks more: init never
     // loses a done. Proved for every reachable state by k-induction (yosys-smtbmc -i) on a ranking
     // function: f_left, the clks the current control state needs to raise done, plus the clks
     // already waited, never exceeds the bound; the other asserts are the invariants it needs.
-    localparam integer F_B2 = 13 + 30;
+    function [3:0] f_nph;                 // clks of operation op: its phases
+        input [4:0] op;
+        reg [CW-1:0] w;
+        begin
+            w = ucode(op);
+            f_nph = 4'd1 + (w[F_PM] ? 4'd2 : 4'd0) + (w[F_PS] ? 4'd1 : 4'd0) + (w[F_PW] ? 4'd1 : 4'd0);
+        end
+    endfunction
+    function [32*8-1:0] f_tails;          // clks from op to CL3, the ARX loop's OB / OA left out
+        input integer n;
+        integer i, j;
+        reg [7:0] sum;
+        begin
+            f_tails = {(32*8){1'b0}};
+            for (i = 0; i < n; i = i + 1) begin
+                sum = 8'd0;
+                for (j = i; j <= CL3; j = j + 1) if (j != OB && j != OA) sum = sum + {4'd0, f_nph(j[4:0])};
+                f_tails[8*i +: 8] = sum;
+            end
+        end
+    endfunction
+    localparam [32*8-1:0] F_TAIL = f_tails(32);
+    localparam [7:0] F_NOB = {4'd0, f_nph(OB)}, F_NOA = {4'd0, f_nph(OA)};
+    localparam integer F_B2 = 13 + F_TAIL[8*U +: 8] + 4 * (F_NOB + F_NOA);
     reg        f_wait;
-    reg  [6:0] f_cnt;
+    reg  [7:0] f_cnt;
     reg        f_inits;
     always @(posedge clk) begin
-        if (rst) begin f_wait <= 1'b0; f_cnt <= 7'd0; f_inits <= 1'b0; end
-        else if (start && (done || !f_wait)) begin f_wait <= 1'b1; f_cnt <= 7'd0; f_inits <= init; end
+        if (rst) begin f_wait <= 1'b0; f_cnt <= 8'd0; f_inits <= 1'b0; end
+        else if (start && (done || !f_wait)) begin f_wait <= 1'b1; f_cnt <= 8'd0; f_inits <= init; end
         else if (done) begin f_wait <= 1'b0; f_inits <= 1'b0; end
-        else if (f_wait) begin f_cnt <= f_cnt + 7'd1; f_inits <= f_inits | init; end
+        else if (f_wait) begin f_cnt <= f_cnt + 8'd1; f_inits <= f_inits | init; end
     end
-    wire [6:0] f_a = {4'd0, arx_na}, f_b = {4'd0, arx_nb}, f_k = {5'd0, k};
-    wire [6:0] f_lat = 7'd22 + f_a + f_b;
-    reg  [6:0] f_left;
+    wire [7:0] f_a = {5'd0, arx_na}, f_b = {5'd0, arx_nb}, f_k = {6'd0, k};
+    wire [7:0] f_lat = F_TAIL[8*U +: 8] + F_NOB * f_b + F_NOA * f_a;   // the update's clks
+    wire [7:0] f_next = F_TAIL[{f_pc + 5'd1, 3'd0} +: 8];             // after this operation
+    reg  [7:0] f_rem;                     // clks left in the current operation
+    reg  [7:0] f_left;
     always @* begin
-        if (done)                   f_left = 7'd0;
-        else if (f_pc == FILL)      f_left = 7'd11 - {3'd0, fc} + 7'd2 + f_lat;
-        else if (f_pc == IDLE)      f_left = 7'd1 + f_lat;
-        else if (f_pc == OB)        f_left = f_b - f_k + f_a + 7'd15;
-        else if (f_pc == OA)        f_left = f_a - f_k + 7'd15;
-        else if (f_pc <= TS)        f_left = {2'd0, TS - f_pc} + 7'd1 + f_b + f_a + 7'd15;
-        else                        f_left = {2'd0, CL3 - f_pc} + 7'd1;
+        // the operation's phases from ph on
+        f_rem = {7'd0, ctl[F_PM] && ph <= PH_F} + {7'd0, ctl[F_PM] && ph <= PH_M} + {7'd0, ctl[F_PS] && ph <= PH_S}
+              + {7'd0, ph <= PH_E} + {7'd0, ctl[F_PW]};
+        if (done)                   f_left = 8'd0;
+        else if (f_pc == FILL)      f_left = 8'd11 - {4'd0, fc} + 8'd2 + f_lat;
+        else if (f_pc == IDLE)      f_left = 8'd1 + f_lat;
+        else if (f_pc == OB)        f_left = f_rem + F_NOB * (f_b - f_k - 8'd1) + F_NOA * f_a + F_TAIL[8*ARXO +: 8];
+        else if (f_pc == OA)        f_left = f_rem + F_NOA * (f_a - f_k - 8'd1) + F_TAIL[8*ARXO +: 8];
+        else if (f_pc <= TS)        f_left = f_rem + f_next + F_NOB * f_b + F_NOA * f_a;
+        else                        f_left = f_rem + f_next;
     end
 `ifdef FORMAL_INIT
     always @* if (f_wait && f_inits) assume(!init);
@@ -618,17 +763,18 @@ module fx_core #(
     always @* if (!f_init && !rst) begin
         assert(f_pc <= CL3 && ctl == rom[f_pc]);
         if (f_pc == FILL) assert(fc <= 4'd11);
+        assert(f_phase_ok && ctl_x == (rom[f_pc] & FAST));
         if (f_pc == OB) assert(f_k < f_b);
         else if (f_pc == OA) assert(f_k < f_a);
         else if (f_pc != IDLE) assert(k == 2'd0);   // (a reset in a loop leaves k for one clk)
         if (done) assert(f_pc == IDLE);
         if (f_wait && !done && (f_pc == IDLE || f_pc == FILL)) assert(pend);
-        if (f_wait) assert(f_cnt + f_left <= F_B2 + (f_inits ? 7'd13 : 7'd0));
+        if (f_wait) assert(f_cnt + f_left <= F_B2 + (f_inits ? 8'd13 : 8'd0));
     end
 `endif
 `endif
 
-    wire unused = &{1'b0, arx_nb[2], wdata[31:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f, ctl[CW-1:F_LDLO+1], y_rshr, y2[0], t[WS]};
+    wire unused = &{1'b0, arx_nb[2], wdata[31:18], poly_f, u_shift, arx_f, kp_f, ki_f, kd_f, ctl[CW-1:F_PW+1], y_rshr, y2[0], t_e[WS]};
 endmodule
 
 `default_nettype wire

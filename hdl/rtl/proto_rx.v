@@ -43,18 +43,28 @@ module proto_rx (
     crc16 u_crc (.crc(c0), .data(byte_in), .next(c0_next));
     assign rd_data = payload[rd_addr];
 
+    // lengths 2 + 6 j (PARAM) as a mask by length, built at elaboration: no divider in the logic
+    function [63:0] mask_6j2;
+        input integer first;              // the shortest length
+        integer i;
+        begin
+            mask_6j2 = 64'd0;
+            for (i = first; i <= 62; i = i + 6) mask_6j2[i] = 1'b1;
+        end
+    endfunction
+    localparam [63:0] PARAM_LENS = mask_6j2(8);
     function allowed;                     // payload length n allowed for type t (protocol.md's table)
         input [7:0] t;
         input [7:0] l;
         begin
             case (t)
                 8'h01:   allowed = l == 8'd0;
-                8'h02:   allowed = l >= 8'd8 && l <= 8'd62 && ((l - 8'd2) % 8'd6) == 8'd0;
+                8'h02:   allowed = l[7:6] == 2'd0 && PARAM_LENS[l[5:0]];          // 8, 14, .., 62
                 8'h03:   allowed = l == 8'd1;
                 8'h04:   allowed = l == 8'd5;
                 8'h05:   allowed = l >= 8'd8 && l <= 8'd52 && l[1:0] == 2'd0;
                 8'h81:   allowed = l == 8'd4;
-                8'h82:   allowed = l >= 8'd14 && l <= 8'd62 && ((l - 8'd14) % 8'd4) == 8'd0;
+                8'h82:   allowed = l >= 8'd14 && l <= 8'd62 && l[1:0] == 2'd2;      // 14 + 4 j
                 8'h83:   allowed = l == 8'd22;
                 8'h84:   allowed = l == 8'd24;
                 default: allowed = 1'b0;

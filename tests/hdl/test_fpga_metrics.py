@@ -15,8 +15,18 @@ def test_checked_in_report_matches_the_rtl():
     d = rep["designs"][synth.TOP]
     assert rep["luts"] == sum(d["luts_by_size"].values()) + d["lutram_luts"]
     assert set(d["luts_by_size"]) <= {"LUT1", "LUT2", "LUT3", "LUT4"}
-    # issue 10's targets; the core's coefficients sit in one block RAM, its microprogram in two
-    assert rep["latency_cycles_worst"] <= 32 and rep["mult18x18"] <= 4
+    # the core's coefficients sit in one block RAM, its microprogram in two; <= 4 MULT18X18
+    assert rep["mult18x18"] <= 4
+    # issue 19: <= 2 us from the sample entering the core to the DAC code, at 50 MHz
+    assert rep["latency_us"] == round((rep["latency_cycles_worst"] + synth.DAC_CLKS) / 50.0, 3) <= 2.0
+    # every clock domain meets its frequency on nextpnr-ice40 (the whole board) and, by the
+    # logic-depth estimate, on the XC3S500E (-4)
+    assert set(rep["timing"]) == set(rep["xc3s500e_path_ns_est"]) == set(synth.DOMAINS)
+    for dom, t in rep["timing"].items():
+        assert t["fmax_mhz_ice40"] >= t["target_mhz"] == synth.DOMAINS[dom]["target_mhz"]
+        assert rep["xc3s500e_path_ns_est"][dom] <= 1000.0 / t["target_mhz"]
+    assert rep["fmax_mhz_ice40"] == min(t["fmax_mhz_ice40"] for t in rep["timing"].values())
+    assert rep["ice40"]["top"] == "board_s3e"
     assert rep["luts"] <= 1100 and all(rep["meets"].values())      # issue 19's targets
     assert rep["bram"] == 3
     b = rep["designs"]["board_s3e (whole board top)"]

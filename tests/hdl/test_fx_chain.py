@@ -8,7 +8,7 @@ import pytest
 from mract.fpga import sim
 
 
-def test_fx_core_bit_exact_with_latency_at_most_32_clks():
+def test_fx_core_bit_exact_with_latency_3_clks_per_operation():
     sim.run("fx_core", sim.MODULES["fx_core"], "fx_core.tb_fx_core")
 
 

@@ -22,12 +22,12 @@ from board_s3e.tb_board_s3e import board_block, kit, recommit_then_track, upload
 from cocotb.clock import Clock
 from cocotb.simtime import get_sim_time
 from cocotb.triggers import ClockCycles, ReadOnly, RisingEdge, Timer
-from common import CLK_NS, rng
+from common import CLK_NS, LATENCY_MAX, latency_clks, rng
 
 from mract.device import frames as F
 from mract.fx import oracle as fx
 
-LATENCY_BOUND = 12 + 32     # a fill, then the longest update (na = nb = 4: 30 clks) with margin
+LATENCY_BOUND = 12 + LATENCY_MAX + 2     # a fill, then the longest update (na = nb = 4: 90 clks) with margin
 
 
 class Probe:
@@ -139,7 +139,7 @@ async def commit_at_every_phase(dut):
     delay_ns[0] = inits_asked[-1] - t0 - frame_ns(frame)     # from the frame's last bit
     assert delay_ns[0] % CLK_NS == 0
 
-    latency = 22 + p.arx_na + p.arx_nb
+    latency = latency_clks(p.arx_na, p.arx_nb)
     phases = list(range(-2, latency + 3))
     n_rand = int(os.environ.get("MRACT_HANG_N", "1000"))
     phases += [g.randint(-tick_clks // 2, tick_clks // 2) if k % 4 == 0 else g.randint(-2, latency + 2)

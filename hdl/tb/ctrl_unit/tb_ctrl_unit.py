@@ -4,7 +4,7 @@ counts apply: the closed-loop dasa-hall cases and random mantissas at those form
 
 import cocotb
 from cocotb.triggers import ReadOnly, RisingEdge
-from common import n_random, rng, start
+from common import LATENCY_MAX, latency_clks, n_random, rng, start
 from fxparams import at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, words
 
 from mract.fx import oracle as fx
@@ -174,14 +174,14 @@ async def init_at_random_phases(dut):
     dut.we.value = dut.start.value = dut.init.value = 0
     await start(dut)
     n = int(os.environ.get("MRACT_HANG_N", "1000"))
-    bound = 12 + 32 + 3                   # a fill, the longest update, margin
+    bound = 12 + LATENCY_MAX + 3          # a fill, the longest update, margin
     k = 0
     while k < n:
         p = random_block(g)
         at_fixed_formats(p)
         await load(dut, p)
         old = fx.PaperAFx(p)
-        lat = 22 + p.arx_na + p.arx_nb
+        lat = latency_clks(p.arx_na, p.arx_nb)
         for _ in range(min(100, n - k)):
             ph = g.randint(-3, lat + 3)
             code, ref = random_inputs(g, p)

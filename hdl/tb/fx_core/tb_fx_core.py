@@ -7,13 +7,12 @@ import os
 import cocotb
 from cocotb.simtime import get_sim_time
 from cocotb.triggers import ReadOnly, RisingEdge, with_timeout
-from common import CLK_NS, n_random, rng, start
+from common import CLK_NS, LATENCY_MAX, latency_clks, n_random, rng, start
 from fxparams import apply, at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, write_words
 
 from mract.fx import oracle as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd", "integ", "d")
-LATENCY = 22   # clks per update besides the na + nb ARX products (fx_core's program)
 
 
 async def init(dut):
@@ -61,7 +60,7 @@ async def golden_vectors(dut):
             n += 1
     assert n > (1000 if fixed else 3000)
     for (na, nb), clks in latency.items():
-        assert clks == {LATENCY + na + nb}, (na, nb, clks)
+        assert clks == {latency_clks(na, nb)}, (na, nb, clks)
     out = os.environ.get("MRACT_HDL_LATENCY_JSON")
     if out:
         json.dump({f"na{na}_nb{nb}": min(c) for (na, nb), c in latency.items()}, open(out, "w"))
@@ -87,7 +86,7 @@ async def random_blocks(dut):
             want = oracle.row(code, ref)
             got, clks = await update(dut, code, ref)
             assert got == want, f"block {p.to_dict()} step {k}: in {(code, ref)}: RTL {got}, oracle {want}"
-            assert clks == LATENCY + p.arx_na + p.arx_nb <= 32
+            assert clks == latency_clks(p.arx_na, p.arx_nb) <= LATENCY_MAX
             k += 1
 
 
@@ -120,11 +119,11 @@ async def start_during_the_fill(dut):
         await RisingEdge(dut.clk)
         dut.start.value = dut.init.value = 0
         dut.hall_code.value, dut.t_ref.value = random_inputs(g, p)   # not these
-        await with_timeout(RisingEdge(dut.done), 100 * CLK_NS, "ns")
+        await with_timeout(RisingEdge(dut.done), (13 + LATENCY_MAX) * CLK_NS, "ns")
         await ReadOnly()
         got = tuple(getattr(dut, o).value.to_signed() for o in OUTS)
         assert got == oracle.row(code, ref), f"block {p.to_dict()}: RTL {got}"
         await RisingEdge(dut.clk)
         code, ref = random_inputs(g, p)
         got, clks = await update(dut, code, ref)
-        assert got == oracle.row(code, ref) and clks == LATENCY + p.arx_na + p.arx_nb
+        assert got == oracle.row(code, ref) and clks == latency_clks(p.arx_na, p.arx_nb)

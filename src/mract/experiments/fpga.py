@@ -2,8 +2,10 @@
 
 The figures come from `make syn` (`mract.fpga.synth`): yosys `synth_xilinx -family xc3se` for the
 Spartan-3E Starter Kit's XC3S500E (LUT1..LUT4 summed, flip-flops, MULT18X18, block RAM), the
-core's cocotb-measured latency per control update at 50 MHz, and the Fmax nextpnr-ice40 reaches on
-an iCE40HX8K as an open timing proxy (no open place-and-route exists for the Spartan-3E). The
+core's cocotb-measured latency per control update at 50 MHz (`latency_us`: the worst case to the DAC
+code), and per clock domain (`timing`) the Fmax nextpnr-ice40 reaches on the whole board on an
+iCE40HX8K as an open timing proxy (no open place-and-route exists for the Spartan-3E) beside a
+logic-depth estimate for the XC3S500E (-4) from DS312 delays (`xc3s500e_path_ns_est`). The
 checked-in report is used when it was made from the current RTL (`sources_sha1`); otherwise the
 synthesis is rerun here (minutes). The hang probe and the formal checks (`hang_probe_commits`,
 `hangs`, `formal_properties_proved`) come from `hdl/syn/verify.json` (`mract.fpga.verify`, also
@@ -34,8 +36,9 @@ def current_report() -> dict:
 
 @register("fpga", default_config="dasa-hall", paper="A",
           summary="Verilog controller on the XC3S500E: LUTs, FFs, MULT18X18, BRAM, latency, iCE40 Fmax proxy",
-          reference={"latency_cycles": "500 Hz loop on a 50 MHz Spartan-3E (targets: <= 32 clks, "
-                                       "<= 10 % of 9,312 LUTs, <= 4 of 20 MULT18X18)"},
+          reference={"latency_us": "500 Hz loop on a 50 MHz Spartan-3E (targets: <= 2 us to the DAC code, "
+                                   "every domain's fmax >= its frequency, ctrl_unit <= 1,100 LUTs, "
+                                   "<= 4 of 20 MULT18X18, the board <= 40 % of the XC3S500E)"},
           config_kind="none")
 def run(config_ref: str | Path | None, out: Path) -> dict:
     from mract.fpga import verify
@@ -44,7 +47,8 @@ def run(config_ref: str | Path | None, out: Path) -> dict:
     ver = verify.current()
     cap = rep["xc3s500e_capacity"]
     metrics = {k: rep[k] for k in KEYS}
-    metrics.update({k: rep[k] for k in ("luts_board", "ffs_board", "bram_board", "board_percent")})
+    metrics.update({k: rep[k] for k in ("luts_board", "ffs_board", "bram_board", "board_percent", "latency_us",
+                                        "timing", "xc3s500e_path_ns_est")})
     metrics.update({k: ver[k] for k in ("hang_probe_commits", "hangs", "hang_probe", "formal_properties_proved",
                                         "formal_properties_failed")})
     metrics.update(latency_cycles_worst=rep["latency_cycles_worst"], latency_us_at_50MHz=rep["latency_cycles"] / 50.0,
