@@ -35,10 +35,10 @@
 //
 // P enters u without its sat40 (spec step 15): u only feeds the clamp, and whenever sat40 would
 // act |u| > 2^38 exceeds both limits on the same side either way, so every output is the same.
-// Latency: 63 + 3 (nb + na) clks from the edge that samples `start` to the one that raises
-// `done` (75 for dasa-hall's na = nb = 2, 87 at na = nb = 4: 1.74 us at 50 MHz): the sum of the
-// operations' phases (5 for H3..H0 and TS; 4 for U, DLO, DKD, II, PP; 3 for the ARX products, DHI
-// and ARXO; 2 for DR and ICMD; 1 for LDH, IS, UD and the limit compares).
+// Latency: 67 + 3 (nb + na) clks from the edge that samples `start` to the one that raises
+// `done` (79 for dasa-hall's na = nb = 2, 91 at na = nb = 4: 1.82 us at 50 MHz): the sum of the
+// operations' phases (5 for U, H3..H0, TS, DKD; 4 for DLO, II, PP; 3 for the ARX products, DHI
+// and ARXO; 2 for DR, IS, ICMD and CL3; 1 for LDH, UD and the other limit compares).
 //
 // Control: each operation's control word sits in a block ROM (`ucode`) read at the next
 // operation's address, so the datapath's selects and load enables come straight from the ROM's
@@ -262,7 +262,8 @@ module fx_core #(
             // product, not a bare coefficient), SHIFT where its amount is not 0, EXEC always
             pm = !(xacc || roff || mb == MB_LIM || br == BR_IDLE);
             ps = shid != S0;
-            pw = swe && !roff;            // WRITE: the saturation to 18 bits on the registered sum
+            // WRITE: the saturations (18, 32 bits, u's clamp) on the registered sum
+            pw = (swe && !roff) || lin || ld || lend || lu || (lacc && laccs);
             adh = {add == AD_P && pra == PR_D, add == AD_P && pra == PR_IN, add == AD_P && pra == PR_I,
                    add == AD_ACC, add == AD_CQ};
             atk = add == AD_P && pra == PR_TK;
@@ -287,15 +288,8 @@ module fx_core #(
 
     reg  [CW-1:0] ctl;                    // the control word of the operation in progress
     wire [2:0]  br   = ctl[F_BR +: 3];
-    // the fields the adder's operands depend on, also in flip-flops (loaded with ctl from the
-    // program as logic): the block ROM's clock-to-out is then off the EXEC path
     localparam integer F_LIM = F_MBH + 6;                 // mbh[MB_LIM]
-    localparam [CW-1:0] FAST = ({{(CW-5){1'b0}}, 5'h1f} << F_ADH) | ({{(CW-2){1'b0}}, 2'h3} << F_SUB)
-                             | ({{(CW-1){1'b0}}, 1'b1} << F_ATK) | ({{(CW-1){1'b0}}, 1'b1} << F_ADDK)
-                             | ({{(CW-1){1'b0}}, 1'b1} << F_ADDC) | ({{(CW-1){1'b0}}, 1'b1} << F_CIN0)
-                             | ({{(CW-1){1'b0}}, 1'b1} << F_ROFF) | ({{(CW-1){1'b0}}, 1'b1} << F_PS)
-                             | ({{(CW-1){1'b0}}, 1'b1} << F_XACC) | ({{(CW-1){1'b0}}, 1'b1} << F_LIM);
-    wire [CW-1:0] ctl_x;
+    wire [CW-1:0] ctl_x = ctl;
     wire [1:0]  sel_ma = ctl[F_MA +: 2], sel_sub = ctl_x[F_SUB +: 2];
     wire [6:0]  mbh  = ctl[F_MBH +: 7];
     wire [4:0]  adh  = ctl_x[F_ADH +: 5];
@@ -366,24 +360,6 @@ module fx_core #(
         if (rst) pc_n = IDLE;
     end
     always @(posedge clk) if (adv) ctl <= rom[pc_n];
-    function [31:0] column;               // bit b of every control word: a 32-entry table
-        input integer b;
-        integer i;
-        for (i = 0; i < 32; i = i + 1) column[i] = PROGRAM[i*CW + b];
-    endfunction
-    genvar fb;
-    generate
-        for (fb = 0; fb < CW; fb = fb + 1) begin : fast_bits
-            if (FAST[fb]) begin : on
-                localparam [31:0] COL = column(fb);
-                reg q;
-                always @(posedge clk) if (adv) q <= COL[pc_n];
-                assign ctl_x[fb] = q;
-            end else begin : off
-                assign ctl_x[fb] = 1'b0;
-            end
-        end
-    endgenerate
 
     // ---- coefficient RAM (block RAM), read one clk ahead: cq is the word of the next operation
     reg  [17:0] cmem [0:63];
@@ -539,11 +515,11 @@ module fx_core #(
     end
     wire signed [W-1:0] y_s = {y_q[W-1], y_q[W-2] ^ ovf_q, y_q[W-3:0]};
     fx_sat #(.IW(W), .OW(18)) u_sat18 (.x(y_s), .y(y18));
-    fx_sat #(.IW(W), .OW(32)) u_sat32 (.x(y), .y(y32));
+    fx_sat #(.IW(W), .OW(32)) u_sat32 (.x(y_q), .y(y32));
     // sat18(-sat18(R)) for an odd polynomial at x < 0: the datapath forms sat18(-R), which only
     // differs at R >= 2^17, after a left shift (FIXED has none, and there |R| <= 2^17 - 1 then)
     wire signed [17:0] ts_v = (FIXED == 0 && sub && y18 == -18'sd131072) ? -18'sd131071 : y18;
-    wire        u_big = |y[W-1:17] | (y[16] & |y[15:0]);        // y > 65536 (y >= 0 here)
+    wire        u_big = |y_q[W-1:17] | (y_q[16] & |y_q[15:0]);  // y > 65536 (y >= 0 here)
 
     // the PID's measurement difference dy = sat18(T^ - y_prev) beside DLO (ARXO left T^ in t_hat,
     // y_prev in t_prev), then its error e = sat18(T_ref - T^) beside DHI: one subtractor, on
@@ -566,7 +542,7 @@ module fx_core #(
     always @(posedge clk) begin
         if (start && (ini || br == BR_IDLE || br == BR_FILL)) begin
             xs18 <= x;
-            xneg <= x < 0;
+            xneg <= x[17];                 // x < 0
             r    <= r_sat;
         end
     end
@@ -574,9 +550,9 @@ module fx_core #(
     // u = min(., 65536): the low bits' clear is their flip-flops' synchronous reset
     wire        u_ld = ctl[F_LU] && ex && !(rst || ini);
     always @(posedge clk) begin
-        if (u_ld) u[16] <= u_big | y[16];
+        if (u_ld) u[16] <= u_big | y_q[16];
         if (u_ld && u_big) u[15:0] <= 16'd0;
-        else if (u_ld)     u[15:0] <= y[15:0];
+        else if (u_ld)     u[15:0] <= y_q[15:0];
     end
 
     always @(posedge clk) begin
@@ -603,7 +579,7 @@ module fx_core #(
             if (br == BR_FILL) pend <= pend | start;
             else if (br == BR_IDLE) pend <= 1'b0;
             if (ex) begin
-                if (ctl[F_LACC])  acc <= (SAT_II && ctl[F_LACCS]) ? {{(W-32){y32[31]}}, y32} : y;
+                if (ctl[F_LACC])  acc <= (SAT_II && ctl[F_LACCS]) ? {{(W-32){y32[31]}}, y32} : y;   // (y32: WRITE)
                 if (ctl[F_LDLO]) begin
                     lo_nz <= |p_q[15:0];
                     dy    <= dif;
@@ -687,7 +663,7 @@ module fx_core #(
         if (ctl[F_LICM] && ph == PH_E) assert(y[W-1:17] == {(W-17){y[17]}});
         // the pipeline registers: the operands as fetched, the product within its bound, t and c
         // as shifted
-        assert(f_phase_ok && ctl_x == (rom[f_pc] & FAST));
+        assert(f_phase_ok);
         if (ctl[F_PM] && ph != PH_F) assert(ma_q == ma && mb_q == mb);
         if (ctl[F_PM] && ph >= PH_S)
             assert(f_qm <= {f_maq, 17'd0} && !(p_q[35] && p_q[34:0] == 35'd0));
@@ -698,8 +674,8 @@ module fx_core #(
 `endif
 `ifdef FORMAL_DONE
     // start -> done within the bound: a start, at any clk, is followed by a done (its own, or that
-    // of the update it came during) within a fill, one clk and the longest update: 13 + 87 clks
-    // (63 + 3 (na + nb) at na = nb = 4).
+    // of the update it came during) within a fill, one clk and the longest update: 13 + 91 clks
+    // (67 + 3 (na + nb) at na = nb = 4).
     // FORMAL_INIT: the same with an init (at most one) while it waits, 13 clks more: init never
     // loses a done. Proved for every reachable state by k-induction (yosys-smtbmc -i) on a ranking
     // function: f_left, the clks the current control state needs to raise done, plus the clks
@@ -763,7 +739,7 @@ module fx_core #(
     always @* if (!f_init && !rst) begin
         assert(f_pc <= CL3 && ctl == rom[f_pc]);
         if (f_pc == FILL) assert(fc <= 4'd11);
-        assert(f_phase_ok && ctl_x == (rom[f_pc] & FAST));
+        assert(f_phase_ok);
         if (f_pc == OB) assert(f_k < f_b);
         else if (f_pc == OA) assert(f_k < f_a);
         else if (f_pc != IDLE) assert(k == 2'd0);   // (a reset in a loop leaves k for one clk)

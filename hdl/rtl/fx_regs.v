@@ -89,12 +89,28 @@ module fx_regs #(
         else                               pos = k;
     endfunction
 
+    // pos as a table by address (one 64-entry column per bit: logic of the address alone)
+    function [63:0] pos_col;
+        input [2:0] b;
+        integer k;
+        reg [5:0] pk;
+        begin
+            pos_col = 64'd0;
+            for (k = 0; k < 64; k = k + 1) begin
+                pk = pos(k[5:0]);
+                pos_col[k] = pk[b];
+            end
+        end
+    endfunction
+    localparam [63:0] POS0 = pos_col(3'd0), POS1 = pos_col(3'd1), POS2 = pos_col(3'd2), POS3 = pos_col(3'd3),
+                      POS4 = pos_col(3'd4), POS5 = pos_col(3'd5);
+    wire [5:0] pos_a = {POS5[addr], POS4[addr], POS3[addr], POS2[addr], POS1[addr], POS0[addr]};
     reg  [1:0] flags [0:63];
     reg  [5:0] q;                         // the scanner's place
     reg        sweep, found;
     reg  signed [7:0] code;
     wire       w_flag = we && addr < 6'd38;
-    wire [5:0] f_addr = w_flag ? pos(addr) : q;
+    wire [5:0] f_addr = w_flag ? pos_a : q;
     wire [1:0] f_rd   = flags[f_addr];
     always @(posedge clk) begin
         if (w_flag || sweep) flags[f_addr] <= w_flag ? chk : RANGE;

@@ -12,8 +12,8 @@ CLK_NS = 20   # 50 MHz, the Spartan-3E Starter Kit oscillator
 def latency_clks(na: int, nb: int) -> int:
     """fx_core's clks from the edge that samples `start` to the one that raises `done`: each operation
     takes its phases (FETCH + MUL where it multiplies, SHIFT where it shifts, EXEC, WRITE where it
-    writes an 18-bit signal): 63 clks besides the ARX products, 3 each (87 at na = nb = 4)."""
-    return 63 + 3 * (na + nb)
+    saturates): 67 clks besides the ARX products, 3 each (91 at na = nb = 4)."""
+    return 67 + 3 * (na + nb)
 
 
 LATENCY_MAX = latency_clks(4, 4)

@@ -8,7 +8,7 @@ import pytest
 from mract.fpga import sim
 
 
-def test_fx_core_bit_exact_with_latency_3_clks_per_operation():
+def test_fx_core_bit_exact_with_latency_of_its_phases():
     sim.run("fx_core", sim.MODULES["fx_core"], "fx_core.tb_fx_core")
 
 

@@ -15,7 +15,7 @@ Two kinds, both on yosys:
     pipeline registers hold (fx_core.v), the multiplier abstracted to any
     product within |A| 2^17 (a plain BMC bit-blasts it in every clk: 12 clks took z3 40 s), plus
     BMC from reset;
-  - `core_start_done`: a start is followed by a done within 13 + 87 clks from every reachable
+  - `core_start_done`: a start is followed by a done within 13 + 91 clks from every reachable
     state: k-induction (the ranking function in fx_core.v) plus BMC from reset;
   - `core_init_keeps_done`: the same with an init while it waits (13 clks more): init never
     loses a done;
@@ -76,10 +76,10 @@ CHECKS = {c.name: c for c in [
           defines=("FORMAL_WIDTHS",), depth=4, base=3, what="no value past its declared width in fx_core"),
     Check("core_start_done", "induction", ("fv_core", "fx_core", "fx_rshr", "fx_sat"), "fv_core",
           defines=("FORMAL_DONE",), depth=INDUCTION_K,
-          what="start -> done within 13 + 87 clks (a fill, the longest update) from every reachable state"),
+          what="start -> done within 13 + 91 clks (a fill, the longest update) from every reachable state"),
     Check("core_init_keeps_done", "induction", ("fv_core", "fx_core", "fx_rshr", "fx_sat"), "fv_core",
           defines=("FORMAL_DONE", "FORMAL_INIT"), depth=INDUCTION_K,
-          what="init never loses a done (start -> done within 13 + 87 + 13 clks with an init meanwhile)"),
+          what="init never loses a done (start -> done within 13 + 91 + 13 clks with an init meanwhile)"),
     Check("rx_returns_to_idle", "bmc", ("proto_rx", "crc16"), "proto_rx", defines=("FORMAL_RX",),
           depth=RX_DEPTH, what="proto_rx idle after the next FLAG byte, from any state"),
 ]}
