@@ -25,6 +25,13 @@ async def init(dut):
         await RisingEdge(dut.clk)
 
 
+def lat(dut, na, nb):
+    """latency_clks for this build: II has a WRITE phase too where sat32 can act on its product
+    (the formats-as-inputs core, or fixed formats with ki_f < 19; not the board build's)."""
+    fixed, ki_f = int(dut.FIXED.value), int(dut.KI_F.value)
+    return latency_clks(na, nb) + (1 if fixed == 0 or ki_f - 16 < 3 else 0)
+
+
 async def update(dut, code, ref):
     """One control update; returns the outputs and the latency: clk edges from the one that
     samples `start` to the one that registers the outputs (and raises `done`)."""
@@ -60,7 +67,7 @@ async def golden_vectors(dut):
             n += 1
     assert n > (1000 if fixed else 3000)
     for (na, nb), clks in latency.items():
-        assert clks == {latency_clks(na, nb)}, (na, nb, clks)
+        assert clks == {lat(dut, na, nb)}, (na, nb, clks)
     out = os.environ.get("MRACT_HDL_LATENCY_JSON")
     if out:
         json.dump({f"na{na}_nb{nb}": min(c) for (na, nb), c in latency.items()}, open(out, "w"))
@@ -86,7 +93,7 @@ async def random_blocks(dut):
             want = oracle.row(code, ref)
             got, clks = await update(dut, code, ref)
             assert got == want, f"block {p.to_dict()} step {k}: in {(code, ref)}: RTL {got}, oracle {want}"
-            assert clks == latency_clks(p.arx_na, p.arx_nb) <= LATENCY_MAX
+            assert clks == lat(dut, p.arx_na, p.arx_nb) <= LATENCY_MAX + 1
             k += 1
 
 
@@ -126,4 +133,4 @@ async def start_during_the_fill(dut):
         await RisingEdge(dut.clk)
         code, ref = random_inputs(g, p)
         got, clks = await update(dut, code, ref)
-        assert got == oracle.row(code, ref) and clks == latency_clks(p.arx_na, p.arx_nb)
+        assert got == oracle.row(code, ref) and clks == lat(dut, p.arx_na, p.arx_nb)

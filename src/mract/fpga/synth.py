@@ -18,9 +18,10 @@
   `synth_xilinx` netlist, `xc3s500e_path_ns_est` per domain;
 * `board_s3e`: the whole board top (SPI drivers, UART, protocol, core): `luts_board`, `ffs_board`,
   `bram_board` and `board_percent` of the XC3S500E (target <= 40 % of each);
-* `latency_cycles`: clk edges per control update, measured by the core's cocotb test on the
-  dasa-hall block's orders (na = nb = 2) and the worst case (na = nb = 4, from the formula the test
-  asserts on every vector); `latency_us`: the worst case plus the board's clk that registers the
+* `latency_cycles`: clk edges per control update, measured by the core's cocotb test (the
+  formats-as-inputs build, FIXED = 0, which runs every order; its II has a WRITE phase, 1 clk
+  more than the board build's) on the dasa-hall block's orders (na = nb = 2) and the worst case
+  (na = nb = 4, from the formula the test asserts on every vector); `latency_us`: the worst case plus the board's clk that registers the
   DAC code after `done`, at 50 MHz: from the sample entering the core to its output being ready
   for the DAC.
 
