@@ -7,13 +7,12 @@ import os
 import cocotb
 from cocotb.simtime import get_sim_time
 from cocotb.triggers import ReadOnly, RisingEdge, with_timeout
-from common import CLK_NS, n_random, rng, start
+from common import CLK_NS, LATENCY_MAX, latency_clks, n_random, rng, start
 from fxparams import apply, at_fixed_formats, fits_fixed, golden_cases, random_block, random_inputs, write_words
 
 from mract.fx import oracle as fx
 
 OUTS = ("t_s", "t_hat", "i_cmd", "integ", "d")
-LATENCY = 22   # clks per update besides the na + nb ARX products (fx_core's program)
 
 
 async def init(dut):
@@ -24,6 +23,13 @@ async def init(dut):
     await RisingEdge(dut.clk)
     while int(dut.busy.value):
         await RisingEdge(dut.clk)
+
+
+def lat(dut, na, nb):
+    """latency_clks for this build: II has a WRITE phase too where sat32 can act on its product
+    (the formats-as-inputs core, or fixed formats with ki_f < 19; not the board build's)."""
+    fixed, ki_f = int(dut.FIXED.value), int(dut.KI_F.value)
+    return latency_clks(na, nb) + (1 if fixed == 0 or ki_f - 16 < 3 else 0)
 
 
 async def update(dut, code, ref):
@@ -61,7 +67,7 @@ async def golden_vectors(dut):
             n += 1
     assert n > (1000 if fixed else 3000)
     for (na, nb), clks in latency.items():
-        assert clks == {LATENCY + na + nb}, (na, nb, clks)
+        assert clks == {lat(dut, na, nb)}, (na, nb, clks)
     out = os.environ.get("MRACT_HDL_LATENCY_JSON")
     if out:
         json.dump({f"na{na}_nb{nb}": min(c) for (na, nb), c in latency.items()}, open(out, "w"))
@@ -87,7 +93,7 @@ async def random_blocks(dut):
             want = oracle.row(code, ref)
             got, clks = await update(dut, code, ref)
             assert got == want, f"block {p.to_dict()} step {k}: in {(code, ref)}: RTL {got}, oracle {want}"
-            assert clks == LATENCY + p.arx_na + p.arx_nb <= 32
+            assert clks == lat(dut, p.arx_na, p.arx_nb) <= LATENCY_MAX + 1
             k += 1
 
 
@@ -120,11 +126,11 @@ async def start_during_the_fill(dut):
         await RisingEdge(dut.clk)
         dut.start.value = dut.init.value = 0
         dut.hall_code.value, dut.t_ref.value = random_inputs(g, p)   # not these
-        await with_timeout(RisingEdge(dut.done), 100 * CLK_NS, "ns")
+        await with_timeout(RisingEdge(dut.done), (13 + LATENCY_MAX) * CLK_NS, "ns")
         await ReadOnly()
         got = tuple(getattr(dut, o).value.to_signed() for o in OUTS)
         assert got == oracle.row(code, ref), f"block {p.to_dict()}: RTL {got}"
         await RisingEdge(dut.clk)
         code, ref = random_inputs(g, p)
         got, clks = await update(dut, code, ref)
-        assert got == oracle.row(code, ref) and clks == LATENCY + p.arx_na + p.arx_nb
+        assert got == oracle.row(code, ref) and clks == lat(dut, p.arx_na, p.arx_nb)
