@@ -85,18 +85,24 @@ def _per_tick(value, t_tick, width, name):
     expected = (t_tick.size,) if width == 1 else (t_tick.size, width)
     if arr.shape != expected:
         raise InputError(name, f"shape {arr.shape}", f"shape {expected}")
-    if not np.all(np.isfinite(arr)):
+    # min and max propagate NaN, so both finite <=> every sample finite (no boolean temporary)
+    if arr.size and not (math.isfinite(arr.min()) and math.isfinite(arr.max())):
         raise InputError(name, "non-finite values", "finite numbers")
     return arr
 
 
 def draw_noise(act: Actuator, n_ticks: int, seed: int | None = None) -> np.ndarray:
     """The run's sensor noise, (n_ticks, N_NOISE), drawn from the seed (default the config's sim.seed)."""
+    # One standard-normal draw of 3 n_ticks values is the stream of three consecutive draws of
+    # n_ticks (Hall 0, Hall 1, torque: the order the columns were once drawn in), and normal(0, 1)
+    # is standard_normal, so this is the same noise bit for bit in one pass, scaled straight into
+    # the C-ordered array the kernel reads (tests/sim/test_loop_overhead.py).
     rng = np.random.default_rng(act.sim.seed if seed is None else seed)
-    noise = np.zeros((n_ticks, L.N_NOISE))
-    noise[:, L.N_HALL0] = rng.normal(0.0, 1.0, n_ticks) * act.sensors.hall_noise_V
-    noise[:, L.N_HALL1] = rng.normal(0.0, 1.0, n_ticks) * act.sensors.hall_noise_V
-    noise[:, L.N_TORQUE] = rng.normal(0.0, 1.0, n_ticks) * act.sensors.torque_noise_Nm
+    scale = np.empty(L.N_NOISE)
+    scale[L.N_HALL0] = scale[L.N_HALL1] = act.sensors.hall_noise_V
+    scale[L.N_TORQUE] = act.sensors.torque_noise_Nm
+    noise = np.empty((n_ticks, L.N_NOISE))
+    np.multiply(rng.standard_normal(L.N_NOISE * n_ticks).reshape(L.N_NOISE, n_ticks).T, scale, out=noise)
     return noise
 
 
@@ -127,20 +133,27 @@ def simulate(act: Actuator, duration_s: float, *, currents=None, motor_rpm=None,
     n_ticks = max(1, int(round(duration_s / (dt * m))))
     n_steps = n_ticks * m
     check_memory("duration", duration_s, 8.0 * (n_steps * (4 + L.N_LOG / max(1, log_every or m)) + n_ticks * (L.N_M + L.N_NOISE + 6)))
-    t_tick = np.arange(n_ticks) * dt * m
-    t_plant = np.arange(n_steps) * dt
+    # in place: the same values as np.arange(n) * dt (* m), one array each instead of two or three
+    t_tick = np.arange(n_ticks, dtype=float)
+    t_tick *= dt
+    t_tick *= m
     log_every = m if log_every is None else int(log_every)
     if log_every < 1:
         raise InputError("log_every", log_every, "an integer >= 1")
 
     default_rpm = act.motor.speed_rpm
     rpm = _per_tick(default_rpm if motor_rpm is None else motor_rpm, t_tick, 1, "motor_rpm")
-    if np.any(np.abs(rpm) > act.motor.speed_limit_rpm * (1 + 1e-12)):
-        raise InputError("motor_rpm", float(np.max(np.abs(rpm))), f"|speed| <= motor.speed_limit_rpm = {act.motor.speed_limit_rpm:g}")
+    rpm_peak = max(abs(float(rpm.max())), abs(float(rpm.min())))
+    if rpm_peak > act.motor.speed_limit_rpm * (1 + 1e-12):
+        raise InputError("motor_rpm", rpm_peak, f"|speed| <= motor.speed_limit_rpm = {act.motor.speed_limit_rpm:g}")
     motor_cmd = rpm * RPM
     i_cmd = _per_tick(currents, t_tick, 2, "currents")
     if i_cmd is None:
         i_cmd = np.zeros((n_ticks, 2))
+    t_plant = None  # built only for an input that is a function of the plant-step time
+    if t_ext is not None or act.mechanics.mode == "prescribed":
+        t_plant = np.arange(n_steps, dtype=float)
+        t_plant *= dt
     text = np.zeros(n_steps) if t_ext is None else _per_tick(t_ext, t_plant, 1, "t_ext")
     if act.mechanics.mode == "prescribed":
         if motion is None:
