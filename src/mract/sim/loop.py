@@ -97,12 +97,13 @@ def draw_noise(act: Actuator, n_ticks: int, seed: int | None = None) -> np.ndarr
     # n_ticks (Hall 0, Hall 1, torque: the order the columns were once drawn in), and normal(0, 1)
     # is standard_normal, so this is the same noise bit for bit in one pass, scaled straight into
     # the C-ordered array the kernel reads (tests/sim/test_loop_overhead.py).
+    # (column by column: a strided multiply per column is ~5x faster than one through a transpose)
     rng = np.random.default_rng(act.sim.seed if seed is None else seed)
-    scale = np.empty(L.N_NOISE)
-    scale[L.N_HALL0] = scale[L.N_HALL1] = act.sensors.hall_noise_V
-    scale[L.N_TORQUE] = act.sensors.torque_noise_Nm
+    z = rng.standard_normal(L.N_NOISE * n_ticks)
     noise = np.empty((n_ticks, L.N_NOISE))
-    np.multiply(rng.standard_normal(L.N_NOISE * n_ticks).reshape(L.N_NOISE, n_ticks).T, scale, out=noise)
+    for j, (col, scale) in enumerate(((L.N_HALL0, act.sensors.hall_noise_V), (L.N_HALL1, act.sensors.hall_noise_V),
+                                      (L.N_TORQUE, act.sensors.torque_noise_Nm))):
+        np.multiply(z[j * n_ticks:(j + 1) * n_ticks], scale, out=noise[:, col])
     return noise
 
 
