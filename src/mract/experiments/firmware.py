@@ -276,8 +276,10 @@ def _float_diff(res, res_f) -> dict:
 
 # config_kind "none": the experiment is about the firmware, not an actuator; its closed-loop part runs
 # on `dasa-hall` (or the config given), and it is far from a 5 s smoke run (builds, fuzzing, QEMU)
+# quick: 50 rows per vector case (the QEMU round trips were its largest cost at 100) still reach
+# every chain's largest step count (instructions_per_step 888 / 453 / 982, as at 100 rows)
 @register("firmware", default_config="dasa-hall", paper="A", config_kind="none",
-          quick_kwargs={"fuzz_s": 0.0, "max_vector_steps": 100, "duration_s": 1.0,
+          quick_kwargs={"fuzz_s": 0.0, "max_vector_steps": 50, "duration_s": 1.0,
                         "references": {k: REFERENCES[k] for k in ("square", "sine-1hz")}},
           summary="STM32F407 firmware: size, fuzzed protocol, golden vectors and closed loop in QEMU",
           reference={"flash_bytes": "target <= 32 KiB", "ram_bytes": "target <= 8 KiB"})
