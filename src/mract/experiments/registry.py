@@ -117,7 +117,8 @@ MEASURED_COSTS: dict[str, MeasuredCost] = {
     "cobot-locked": MeasuredCost(11.2, 11.2, 629 * _MIB, _MACHINE),
     "cobot-tracking": MeasuredCost(12.3, 49.7, 497 * _MIB, _MACHINE),
     "design-mra": MeasuredCost(20.6, 27.0, 354 * _MIB, _MACHINE),
-    "firmware": MeasuredCost(48.2, 76.7, 429 * _MIB, _MACHINE),
+    # quick re-measured 18 Dec 2026 at load 3 (50 vector rows per case; 46.5 s at 100 rows in the same run)
+    "firmware": MeasuredCost(35.7, 76.7, 454 * _MIB, _MACHINE),
     "fpga": MeasuredCost(3.9, 3.9, 276 * _MIB, _MACHINE),  # no quick mode
     "fpga-tracking": MeasuredCost(35.5, 64.0, 371 * _MIB, _MACHINE),  # its full run is past a minute
     "model-validation": MeasuredCost(4.4, 4.4, 351 * _MIB, _MACHINE),
