@@ -538,7 +538,7 @@ def forces_stage(P, D, omega, contact_on):
             for r in range(3):
                 f[k] -= D.jac[r, k] * kp[KP_N0 + r] * fc
     f[n] = D.st[ST_TAU] - P.mp[MP_B] * omega
-    m = 0
+    m = np.int64(0)  # not Literal[int](0): typing would also compile solve_box_lcp for the literal
     for c in range(2 * n):
         k = P.jk[c]
         if P.free[k] == 0:
