@@ -63,12 +63,19 @@ def _kwargs(exp, quick: bool) -> dict:
     return {**defaults, **(exp.quick_kwargs if quick else {})}
 
 
+def _mract_experiments() -> dict:
+    """The registry without the probes other test modules register (tests/design's sweep probe, ...):
+    those are test scaffolding, and which of them are loaded depends on the order the suite runs in."""
+    return {name: exp for name, exp in registry.load_all().items()
+            if getattr(exp.run, "__wrapped__", exp.run).__module__.startswith("mract.")}
+
+
 def test_every_experiment_estimates_its_memory_and_time():
     """Every registered experiment has an estimate (its own cost model or a measured cost), for its full
     and its quick run; a probe experiment without one is what this test catches."""
     import math
 
-    reg = registry.load_all()
+    reg = _mract_experiments()
     assert len(reg) >= 18
     for name, exp in reg.items():
         for quick in (False, True):
@@ -90,7 +97,7 @@ def test_every_experiment_refuses_a_run_past_the_memory(monkeypatch, tmp_path, c
 
     monkeypatch.setattr(errors, "available_memory_bytes", lambda: 2**20)
     monkeypatch.setattr(errors, "ALWAYS_FITS_BYTES", 0)
-    for name in sorted(registry.load_all()):
+    for name in sorted(_mract_experiments()):
         out = tmp_path / name
         monkeypatch.setattr(sys, "argv", ["mract", "experiment", name, "--out", str(out)])
         start = time.perf_counter()
