@@ -53,6 +53,7 @@ from mract.physics.fluid import MRF132DG_B_MAX_T, MRF132DG_POLY_KPA
 from mract.sim.allocation import allocate_antagonistic
 from mract.sim.loop import RPM, simulate
 from mract.sim.plant import static_torque, viscous_coefficient, yield_coefficient
+from mract.sim.scenarios import full_joint
 
 DEG = math.pi / 180.0
 
@@ -93,26 +94,6 @@ def run_full(act, duration):
                      kp_a_per_nm=0.2 / full * act.coil.current_limit_A, ki_a_per_nm_s=5.0 / full * act.coil.current_limit_A,
                      ff_a_per_nm=act.coil.current_limit_A / full, i_max_a=act.coil.current_limit_A)
     return simulate(act, duration, controller=ctrl)
-
-
-THERMAL_NETWORK = {  # a [thermal] table of the shape `mract design` writes (tests/sim/test_thermal_tracking.py)
-    "g_coil_mantle_W_per_K": 0.75, "g_coil_cap_W_per_K": 0.26, "g_cap_mantle_W_per_K": 11.1,
-    "area_mantle_m2": 0.0216, "area_cap_m2": 0.0132, "convection_W_per_m2K": 6.0, "emissivity": 0.3,
-    "ambient_C": 25.0, "c_coil_J_per_K": 16.6, "c_mantle_J_per_K": 60.0, "c_cap_J_per_K": 80.0,
-    "resistance_20C_ohm": 10.0, "temp_coeff_per_K": 0.00393,
-}
-
-
-def full_joint(joint):
-    """The free joint with every model on (module docstring); values not in its config are chosen."""
-    data = config.to_dict(joint)
-    data["field"] = {**data["field"], "hysteresis": "bouc-wen", "hysteresis_alpha": 0.98, "bw_A": 1.0,
-                     "bw_beta": 5.0, "bw_gamma": 1.0, "bw_n": 1.0, "creep_fraction": 0.1,
-                     "creep_time_constant_s": 10.0}
-    data["sensors"] = {**data["sensors"], "hall_gain_V_per_T": 4.0, "hall_offset_V": 0.5, "hall_noise_V": 0.002,
-                       "hall_adc_bits": 12, "hall_adc_range_V": 5.0, "hall_bandwidth_Hz": 2000.0}
-    data["thermal"] = dict(THERMAL_NETWORK)
-    return config.from_dict(data)
 
 
 def timed(fn, repeat, cpus=None):

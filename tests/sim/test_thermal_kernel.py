@@ -15,15 +15,10 @@ import pytest
 from mract import config
 from mract.control.controllers import antagonistic_velocity
 from mract.sim import kernels as K
+from mract.sim import scenarios
 from mract.sim.loop import simulate
 from mract.sim.thermal_tracking import ThermalTracker
 
-NETWORK = {  # the shape `mract design` writes (benchmarks/sim_throughput.py's THERMAL_NETWORK)
-    "g_coil_mantle_W_per_K": 0.75, "g_coil_cap_W_per_K": 0.26, "g_cap_mantle_W_per_K": 11.1,
-    "area_mantle_m2": 0.0216, "area_cap_m2": 0.0132, "convection_W_per_m2K": 6.0, "emissivity": 0.3,
-    "ambient_C": 25.0, "c_coil_J_per_K": 16.6, "c_mantle_J_per_K": 60.0, "c_cap_J_per_K": 80.0,
-    "resistance_20C_ohm": 10.0, "temp_coeff_per_K": 0.00393,
-}
 DEG = np.pi / 180.0
 _PROBE = np.linspace(-2.0, 0.5, 2001)
 EXACT = all(float(np.exp(np.asarray(x))) == math.exp(x) for x in _PROBE)  # numpy's exp is libm's here
@@ -32,14 +27,7 @@ EXACT = all(float(np.exp(np.asarray(x))) == math.exp(x) for x in _PROBE)  # nump
 @pytest.fixture(scope="module")
 def full_joint():
     """The free antagonistic joint with every model on (as `realtime_factor_full` runs it)."""
-    data = config.to_dict(config.load("antagonistic-joint"))
-    data["field"] = {**data["field"], "hysteresis": "bouc-wen", "hysteresis_alpha": 0.98, "bw_A": 1.0,
-                     "bw_beta": 5.0, "bw_gamma": 1.0, "bw_n": 1.0, "creep_fraction": 0.1,
-                     "creep_time_constant_s": 10.0}
-    data["sensors"] = {**data["sensors"], "hall_gain_V_per_T": 4.0, "hall_offset_V": 0.5, "hall_noise_V": 0.002,
-                       "hall_adc_bits": 12, "hall_adc_range_V": 5.0, "hall_bandwidth_Hz": 2000.0}
-    data["thermal"] = dict(NETWORK)
-    return config.from_dict(data)
+    return scenarios.full_joint(config.load("antagonistic-joint"))
 
 
 def reference(t):
